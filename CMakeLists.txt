@@ -1,0 +1,52 @@
+cmake_minimum_required(VERSION 3.25)
+project(millsim VERSION 0.1.0 LANGUAGES CXX)
+
+# Release by default: DEM hot loops are useless in Debug.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(MILLSIM_NATIVE "Compile with -march=native (benchmarks on this machine)" OFF)
+option(MILLSIM_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(MILLSIM_BUILD_BENCH "Build the benchmarks in bench/" ON)
+
+# Our own code is compiled with warnings on and must stay warning-free.
+set(MILLSIM_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor)
+if(MILLSIM_NATIVE)
+  add_compile_options(-march=native)
+endif()
+
+# Dependencies: all from Debian packages (see README "Dependencies").
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(SUNDIALS 6 REQUIRED COMPONENTS cvode nvecserial sunmatrixdense sunlinsoldense)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(Boost 1.74 REQUIRED COMPONENTS program_options)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(tomlplusplus 3 REQUIRED)
+find_package(NLopt REQUIRED)
+find_package(Threads REQUIRED)
+
+# Helper: apply our warning set to a target of ours.
+function(millsim_target_defaults tgt)
+  target_compile_options(${tgt} PRIVATE ${MILLSIM_WARNINGS})
+  target_include_directories(${tgt} PUBLIC ${PROJECT_SOURCE_DIR})
+endfunction()
+
+add_subdirectory(dem)
+add_subdirectory(pbm)
+add_subdirectory(coupling)
+add_subdirectory(apps)
+
+if(MILLSIM_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()
+if(MILLSIM_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,14 @@
+# millsim_io: case files (toml++), HDF5 and text output, CLI helpers. Only apps and tests
+# link it; the dem, pbm and coupling libraries never read or write files themselves.
+add_library(millsim_io io/case.cpp io/h5.cpp cli.cpp)
+millsim_target_defaults(millsim_io)
+target_link_libraries(millsim_io PUBLIC tomlplusplus::tomlplusplus Boost::program_options
+                      PRIVATE HDF5::HDF5 OpenMP::OpenMP_CXX)
+
+# The millsim program: main.cpp + every cmd_*.cpp (each registers its subcommand).
+file(GLOB MILLSIM_CMD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
+add_executable(millsim main.cpp ${MILLSIM_CMD_SOURCES})
+millsim_target_defaults(millsim)
+target_link_libraries(millsim PRIVATE millsim_io millsim_dem millsim_pbm millsim_coupling
+                      OpenMP::OpenMP_CXX)
+install(TARGETS millsim)

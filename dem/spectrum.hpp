@@ -1,0 +1,131 @@
+#pragma once
+// Impact-energy spectra: the one value the DEM hands to the coupling module.
+//
+// science.md §3: L = 1800 logarithmic bins, from 1 J downward, ratio 2^(1/28) between
+// edges, down to 1e-20 J. Bin l (0-based) covers energies E with
+//     e_top * r^-(l+1) < E <= e_top * r^-l,   r = 2^(1/28)
+// Energies above e_top go to bin 0's overflow counter, energies at or below the bottom edge
+// to the underflow counter: nothing is silently dropped.
+//
+// Layout (plain arrays, so the HDF5 writer and the coupling module need nothing else):
+// every per-bin array is indexed [window][measure][class][type][bin], flattened row-major.
+// A "window" is a contiguous sub-interval of the sampled time (batch means, for the
+// confidence interval of k). Summing over windows gives the whole-run spectrum.
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace millsim::dem {
+
+enum class ContactType : int { FeedFeed = 0, FeedMedia = 1, FeedVessel = 2 };
+inline constexpr int kNumContactTypes = 3;
+inline constexpr std::array<const char*, kNumContactTypes> kContactTypeNames = {
+    "feed_feed", "feed_media", "feed_vessel"};
+
+// Which energy of a contact is binned.
+enum class EnergyMeasure : int { Dissipated = 0, Collision = 1 };  // E_d (Eq. 18), E_coll (Eq. 16-17)
+inline constexpr int kNumMeasures = 2;
+inline constexpr std::array<const char*, kNumMeasures> kMeasureNames = {"dissipated", "collision"};
+
+struct BinSpec {
+  int n_bins = 1800;                       // L
+  double e_top = 1.0;                      // J, upper edge of bin 0
+  double log2_ratio = 1.0 / 28.0;          // log2 of the edge ratio r
+  double upper_edge(int l) const { return e_top * std::exp2(-log2_ratio * l); }
+  double lower_edge(int l) const { return e_top * std::exp2(-log2_ratio * (l + 1)); }
+  // Bin index of energy e (J): -1 overflow (e > e_top), n_bins underflow (e <= bottom edge
+  // or e <= 0).
+  int index(double e) const {
+    if (!(e > 0.0)) return n_bins;
+    if (e > e_top) return -1;
+    const double t = -std::log2(e / e_top) / log2_ratio;   // >= 0
+    int l = static_cast<int>(std::ceil(t)) - 1;            // e <= upper_edge(l) and e > lower_edge(l)
+    if (l < 0) l = 0;
+    return l >= n_bins ? n_bins : l;
+  }
+};
+
+struct Spectrum {
+  BinSpec bins;
+  int n_windows = 1;
+  int n_classes = 0;
+
+  // Per feed class (coarse -> fine, the PBM's order).
+  std::vector<double> class_size;     // x_i, m (particle diameter)
+  std::vector<double> class_mass;     // mass of one feed particle of the class, kg
+  std::vector<std::int64_t> class_count;  // number of feed particles of the class in the scene
+
+  std::vector<double> window_time;    // sampled simulated time of each window, s
+
+  // How a feed-feed contact's energy is charged to its two particles (science.md §3):
+  // "whole" (each particle gets the whole E) or "compliance" (split by compliance).
+  std::string feed_feed_charge = "whole";
+
+  // [window][measure][class][type][bin] — number of impacts (a feed-feed contact counts once
+  // for each of its feed particles) and the sum of the energies charged (J).
+  std::vector<double> impacts;
+  std::vector<double> energy;
+  // [window][measure][class][type] — impacts above e_top (overflow) and at/below the bottom
+  // edge (underflow), and their energy sums.
+  std::vector<double> overflow_impacts, overflow_energy, underflow_impacts, underflow_energy;
+  // [window][class][type] — contacts in which a feed particle of class c took part (a
+  // feed-feed contact between two class-c particles counts once, between classes a != b once
+  // under each), and the normal / tangential damping work (Eq. 18) charged to the class,
+  // summed over those contacts (J), for the ledger and the E_d split.
+  std::vector<double> contacts;
+  std::vector<double> ed_normal, ed_tangential;
+
+  void resize(int windows, int classes) {
+    n_windows = windows;
+    n_classes = classes;
+    const std::size_t nb = static_cast<std::size_t>(windows) * kNumMeasures * classes *
+                           kNumContactTypes * bins.n_bins;
+    const std::size_t nt = static_cast<std::size_t>(windows) * kNumMeasures * classes * kNumContactTypes;
+    const std::size_t nc = static_cast<std::size_t>(windows) * classes * kNumContactTypes;
+    impacts.assign(nb, 0.0);
+    energy.assign(nb, 0.0);
+    overflow_impacts.assign(nt, 0.0);
+    overflow_energy.assign(nt, 0.0);
+    underflow_impacts.assign(nt, 0.0);
+    underflow_energy.assign(nt, 0.0);
+    contacts.assign(nc, 0.0);
+    ed_normal.assign(nc, 0.0);
+    ed_tangential.assign(nc, 0.0);
+    window_time.assign(windows, 0.0);
+    class_size.resize(classes);
+    class_mass.resize(classes);
+    class_count.resize(classes);
+  }
+  std::size_t bin_index(int w, EnergyMeasure m, int c, ContactType t, int l) const {
+    return (((static_cast<std::size_t>(w) * kNumMeasures + static_cast<int>(m)) * n_classes + c) *
+                kNumContactTypes + static_cast<int>(t)) * bins.n_bins + l;
+  }
+  std::size_t type_index(int w, EnergyMeasure m, int c, ContactType t) const {
+    return ((static_cast<std::size_t>(w) * kNumMeasures + static_cast<int>(m)) * n_classes + c) *
+               kNumContactTypes + static_cast<int>(t);
+  }
+  std::size_t contact_index(int w, int c, ContactType t) const {
+    return (static_cast<std::size_t>(w) * n_classes + c) * kNumContactTypes + static_cast<int>(t);
+  }
+  double sampled_time() const {
+    double s = 0;
+    for (double t : window_time) s += t;
+    return s;
+  }
+  // Record one impact charged to a feed particle of class c (energy e in J).
+  void add_impact(int w, EnergyMeasure m, int c, ContactType t, double e) {
+    const int l = bins.index(e);
+    if (l < 0) {
+      overflow_impacts[type_index(w, m, c, t)] += 1; overflow_energy[type_index(w, m, c, t)] += e;
+    } else if (l >= bins.n_bins) {
+      underflow_impacts[type_index(w, m, c, t)] += 1; underflow_energy[type_index(w, m, c, t)] += e > 0 ? e : 0;
+    } else {
+      impacts[bin_index(w, m, c, t, l)] += 1; energy[bin_index(w, m, c, t, l)] += e;
+    }
+  }
+};
+
+}  // namespace millsim::dem
