@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(millsim VERSION 0.1.0 LANGUAGES CXX)
+project(millsim VERSION 0.1.0 LANGUAGES C CXX)
 
 # Release by default: DEM hot loops are useless in Debug.
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -36,9 +36,11 @@ function(millsim_target_defaults tgt)
   target_include_directories(${tgt} PUBLIC ${PROJECT_SOURCE_DIR})
 endfunction()
 
-add_subdirectory(dem)
-add_subdirectory(pbm)
-add_subdirectory(coupling)
+foreach(lib dem pbm coupling)
+  if(EXISTS ${PROJECT_SOURCE_DIR}/${lib}/CMakeLists.txt)
+    add_subdirectory(${lib})
+  endif()
+endforeach()
 add_subdirectory(apps)
 
 if(MILLSIM_BUILD_TESTS)

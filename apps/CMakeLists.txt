@@ -9,6 +9,10 @@ target_link_libraries(millsim_io PUBLIC tomlplusplus::tomlplusplus Boost::progra
 file(GLOB MILLSIM_CMD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
 add_executable(millsim main.cpp ${MILLSIM_CMD_SOURCES})
 millsim_target_defaults(millsim)
-target_link_libraries(millsim PRIVATE millsim_io millsim_dem millsim_pbm millsim_coupling
-                      OpenMP::OpenMP_CXX)
+target_link_libraries(millsim PRIVATE millsim_io OpenMP::OpenMP_CXX)
+foreach(lib millsim_dem millsim_pbm millsim_coupling)
+  if(TARGET ${lib})
+    target_link_libraries(millsim PRIVATE ${lib})
+  endif()
+endforeach()
 install(TARGETS millsim)

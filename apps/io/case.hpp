@@ -101,11 +101,13 @@ class Case {
   const toml::node* find(std::string_view key) const;
   const toml::node& require(std::string_view key) const;
   void mark(std::string_view key) const;
+  void apply_override(const std::string& ov);
   std::string path_;
   std::string original_text_;
   std::vector<std::string> overrides_;
   toml::table* table_ = nullptr;  // owned
-  mutable std::set<std::string> used_;
+  mutable std::set<std::string> used_;   // keys read (or ignored): subtrees covered
+  mutable std::set<std::string> known_;  // keys any getter asked for (for suggestions)
 };
 
 }  // namespace millsim::io

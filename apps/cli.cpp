@@ -1,0 +1,64 @@
+// Shared CLI helpers of the millsim subcommands (see cli.hpp).
+#include "apps/cli.hpp"
+
+#include <omp.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+
+namespace millsim::cli {
+
+void add_common_options(po::options_description& desc, po::positional_options_description& pos,
+                        CommonOptions& opt) {
+  desc.add_options()
+      ("help,h", "show this help")
+      ("set", po::value<std::vector<std::string>>(&opt.sets)->composing()->value_name("KEY=VALUE"),
+       "override a case key, e.g. --set pbm.rtol=1e-10 (repeatable; the value is TOML)")
+      ("out,o", po::value<std::string>(&opt.out)->value_name("FILE"),
+       "output HDF5 file (default: <case name>.h5 in the current directory)")
+      ("threads", po::value<int>(&opt.threads)->default_value(0)->value_name("N"),
+       "worker threads (0: OMP_NUM_THREADS or all cores)")
+      ("quiet,q", po::bool_switch(&opt.quiet), "no progress output");
+  pos.add("case", 1);
+}
+
+bool parse(int argc, char** argv, const std::string& usage, po::options_description& desc,
+           po::positional_options_description& pos, CommonOptions& opt, bool case_required) {
+  po::options_description hidden;
+  hidden.add_options()("case", po::value<std::string>(&opt.case_path), "case file");
+  po::options_description all;
+  all.add(desc).add(hidden);
+  po::variables_map vm;
+  po::store(po::command_line_parser(argc, argv).options(all).positional(pos).run(), vm);
+  if (vm.count("help")) {
+    std::cout << "usage: " << usage << "\n\n" << desc << '\n';
+    return false;
+  }
+  po::notify(vm);
+  if (case_required && opt.case_path.empty())
+    throw std::runtime_error("no case file given (usage: " + usage + ")");
+  if (opt.threads < 0) throw std::runtime_error("--threads must be >= 0");
+  return true;
+}
+
+io::Case load_case(const CommonOptions& opt) { return io::Case::load(opt.case_path, opt.sets); }
+
+std::string output_path(const CommonOptions& opt, const std::string& suffix) {
+  if (!opt.out.empty()) return opt.out;
+  return std::filesystem::path(opt.case_path).stem().string() + suffix;
+}
+
+bool progress_enabled(const CommonOptions& opt) {
+  if (opt.quiet) return false;
+  const char* ci = std::getenv("CI");
+  if (ci && *ci && std::string(ci) != "0" && std::string(ci) != "false") return false;
+  return isatty(STDERR_FILENO) != 0;
+}
+
+void apply_threads(const CommonOptions& opt) {
+  if (opt.threads > 0) omp_set_num_threads(opt.threads);
+}
+
+}  // namespace millsim::cli
