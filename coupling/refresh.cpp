@@ -9,38 +9,79 @@
 
 namespace millsim::coupling {
 
-GridRates rates_for_grid(const dem::Spectrum& s, const std::vector<double>& sizes,
-                         const MaterialConstants& mc, const RateOptions& opt, double size_rtol) {
+std::vector<double> representative_sizes(const std::vector<double>& x) {
+  const std::size_t n = x.size();
+  if (n < 2) throw std::invalid_argument("representative_sizes: need at least 2 classes");
+  for (std::size_t i = 0; i < n; ++i)
+    if (!(x[i] > 0.0) || (i > 0 && !(x[i] < x[i - 1])))
+      throw std::invalid_argument("representative_sizes: sieve sizes must be > 0 and strictly decreasing");
+  std::vector<double> d(n);
+  for (std::size_t i = 0; i + 1 < n; ++i) d[i] = std::sqrt(x[i] * x[i + 1]);
+  d[n - 1] = x[n - 1] / std::sqrt(x[n - 2] / x[n - 1]);
+  return d;
+}
+
+int pbm_class_of(const std::vector<double>& x, double d) {
+  if (x.empty() || d > x[0]) return -1;
+  for (std::size_t i = 0; i + 1 < x.size(); ++i)
+    if (d > x[i + 1]) return static_cast<int>(i);
+  return static_cast<int>(x.size()) - 1;
+}
+
+GridRates rates_for_grid(const dem::Spectrum& s, const std::vector<double>& x,
+                         const MaterialConstants& mc, const RateOptions& opt) {
   check_spectrum(s);
-  std::vector<int> sim;
-  for (int c = 0; c < s.n_classes; ++c)
-    if (s.class_count[c] > 0) sim.push_back(c);
+  const std::vector<double> d = representative_sizes(x);
+  const std::size_t n = x.size();
+  // Simulated spectrum classes, and the PBM class each falls in.
+  std::vector<int> sim, sim_class;
+  for (int c = 0; c < s.n_classes; ++c) {
+    if (s.class_count[c] <= 0) continue;
+    const int i = pbm_class_of(x, s.class_size[c]);
+    if (i < 0)
+      throw std::invalid_argument("rates_for_grid: feed class " + std::to_string(c + 1) + " (" +
+                                  std::to_string(s.class_size[c]) +
+                                  " m) is coarser than the top sieve size of the PBM grid");
+    sim.push_back(c);
+    sim_class.push_back(i);
+  }
   if (sim.empty()) throw std::invalid_argument("rates_for_grid: the spectrum has no class with particles");
   GridRates g;
-  const std::size_t n = sizes.size();
-  g.k.resize(n);
-  g.k_ci.resize(n);
-  g.source_class.resize(n);
-  g.extrapolated.resize(n);
+  g.k.assign(n, 0.0);
+  g.k_ci.assign(n, 0.0);
+  g.source_class.assign(n, -1);
+  g.extrapolated.assign(n, false);
   for (std::size_t i = 0; i < n; ++i) {
-    const double x = sizes[i];
-    if (!(x > 0.0)) throw std::invalid_argument("rates_for_grid: size " + std::to_string(i) + " <= 0");
-    int src = -1;
-    for (int c : sim)
-      if (std::abs(s.class_size[c] - x) <= size_rtol * x) src = c;
-    const bool extra = src < 0;
-    if (extra) {  // nearest simulated class in log size
-      double best = std::numeric_limits<double>::infinity();
-      for (int c : sim) {
-        const double d = std::abs(std::log(s.class_size[c] / x));
-        if (d < best) { best = d; src = c; }
-      }
+    // Measured: mass-weighted mean over the simulated classes inside PBM class i (Eq. 7 at
+    // their own diameters). Intervals combine as for a weighted sum of independent means.
+    double wsum = 0, k = 0, var = 0;
+    for (std::size_t j = 0; j < sim.size(); ++j) {
+      if (sim_class[j] != static_cast<int>(i)) continue;
+      const int c = sim[j];
+      const ClassRate r = class_rate(s, c, s.class_size[c], mc, opt);
+      const double w = s.class_mass[c] * static_cast<double>(s.class_count[c]);
+      wsum += w;
+      k += w * r.k;
+      var += w * w * r.k_ci * r.k_ci;
+      if (g.source_class[i] < 0) g.source_class[i] = c;
     }
-    const ClassRate r = class_rate(s, src, x, mc, opt);  // Eq. 7 at size x with class src's impacts
+    if (wsum > 0) {
+      g.k[i] = k / wsum;
+      g.k_ci[i] = std::sqrt(var) / wsum;
+      continue;
+    }
+    // Not simulated: Eq. 7 size scaling from the nearest simulated class in log size.
+    int src = -1;
+    double best = std::numeric_limits<double>::infinity();
+    for (int c : sim) {
+      const double dist = std::abs(std::log(s.class_size[c] / d[i]));
+      if (dist < best) { best = dist; src = c; }
+    }
+    const ClassRate r = class_rate(s, src, d[i], mc, opt);
     g.k[i] = r.k;
     g.k_ci[i] = r.k_ci;
     g.source_class[i] = src;
-    g.extrapolated[i] = extra;
+    g.extrapolated[i] = true;
   }
   return g;
 }

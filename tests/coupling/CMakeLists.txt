@@ -1,6 +1,13 @@
 # Coupling tests: Eq. 7 on synthetic spectra with hand-computed answers, threshold handling,
-# batch-means intervals, the fit, the refresh loop.
-add_executable(test_coupling test_rates.cpp test_fit.cpp test_refresh.cpp)
+# batch-means intervals, the fit, the refresh loop (with an exact solver, and with the PBM).
+set(COUPLING_TEST_SOURCES test_rates.cpp test_fit.cpp test_refresh.cpp)
+if(TARGET millsim_pbm)
+  list(APPEND COUPLING_TEST_SOURCES test_refresh_pbm.cpp)
+endif()
+add_executable(test_coupling ${COUPLING_TEST_SOURCES})
 millsim_target_defaults(test_coupling)
 target_link_libraries(test_coupling PRIVATE millsim_coupling Eigen3::Eigen GTest::gtest_main)
+if(TARGET millsim_pbm)
+  target_link_libraries(test_coupling PRIVATE millsim_pbm)
+endif()
 gtest_discover_tests(test_coupling PROPERTIES LABELS "coupling")

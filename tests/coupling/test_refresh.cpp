@@ -117,22 +117,39 @@ TEST(Refresh, FeedFromPsdKeepsTotalMassAboveCutoff) {
   EXPECT_THROW(coupling::feed_from_psd(w, x, mp, 0.1, 1.0), std::invalid_argument);
 }
 
+TEST(Refresh, RepresentativeSizesAndClassMembership) {
+  const std::vector<double> x = {4e-3, 2e-3, 1e-3, 0.5e-3};
+  const auto d = coupling::representative_sizes(x);
+  EXPECT_NEAR(d[0], std::sqrt(8e-6), 1e-15);
+  EXPECT_NEAR(d[2], std::sqrt(0.5e-6), 1e-15);
+  EXPECT_NEAR(d[3], 0.5e-3 / std::sqrt(2.0), 1e-15);  // pan: sqrt(x_N * x_N / ratio)
+  EXPECT_EQ(coupling::pbm_class_of(x, 4e-3), 0);   // d <= x_0: the top class
+  EXPECT_EQ(coupling::pbm_class_of(x, 4.1e-3), -1);
+  EXPECT_EQ(coupling::pbm_class_of(x, 2e-3), 1);   // on a sieve: the class below it
+  EXPECT_EQ(coupling::pbm_class_of(x, 2.1e-3), 0);
+  EXPECT_EQ(coupling::pbm_class_of(x, 1e-4), 3);   // the pan
+}
+
 // Classes the DEM did not simulate: Eq. 7 size scaling from the nearest simulated class.
 TEST(Refresh, RatesForGridExtrapolateByEq7SizeScaling) {
   auto s = test::make_spectrum(1, 2);
-  s.class_size = {3e-3, 1.5e-3};
+  s.class_size = {3e-3, 1.2e-3};
   s.class_count = {100, 0};  // the fine class was not simulated
   test::add_n(s, 0, 0, dem::ContactType::FeedMedia, 1e-3, 10);  // E_m = 100 J/kg, f = 0.02
-  const std::vector<double> grid = {3e-3, 1.5e-3, 0.75e-3};
-  const auto g = coupling::rates_for_grid(s, grid, {1.0, 0.1});
+  const std::vector<double> x = {4e-3, 2e-3, 1e-3, 0.5e-3};
+  const auto g = coupling::rates_for_grid(s, x, {1.0, 0.1});
+  const std::vector<double> d = {std::sqrt(8e-6), std::sqrt(2e-6), std::sqrt(0.5e-6), 0.5e-3 / std::sqrt(2.0)};
+  // Class 0 holds the 3 mm feed: measured, at 3 mm.
   EXPECT_FALSE(g.extrapolated[0]);
-  EXPECT_TRUE(g.extrapolated[1]);
-  EXPECT_TRUE(g.extrapolated[2]);
-  for (int i = 0; i < 3; ++i) {
+  EXPECT_NEAR(g.k[0], 1.0 * 3e-3 * 0.02 * (100 - 0.1 / 3e-3), 1e-14);
+  for (int i = 1; i < 4; ++i) {
+    EXPECT_TRUE(g.extrapolated[i]);
     EXPECT_EQ(g.source_class[i], 0);
-    const double xi = grid[i], emin = 0.1 / xi;
-    const double k = emin < 100 ? 1.0 * xi * 0.02 * (100 - emin) : 0.0;  // 0.75 mm: 133 > 100
+    const double emin = 0.1 / d[i];
+    const double k = emin < 100 ? 1.0 * d[i] * 0.02 * (100 - emin) : 0.0;
     EXPECT_NEAR(g.k[i], k, 1e-12 * std::max(k, 1e-30)) << i;
   }
-  EXPECT_EQ(g.k[2], 0.0);
+  EXPECT_EQ(g.k[2], 0.0);  // d = 0.71 mm: E_m,min = 141 J/kg > 100
+  s.class_size[0] = 5e-3;  // coarser than the top sieve: refused
+  EXPECT_THROW(coupling::rates_for_grid(s, x, {1.0, 0.1}), std::invalid_argument);
 }
