@@ -1,0 +1,987 @@
+#include "dem/simulation.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <random>
+#include <sstream>
+#include <utility>
+
+namespace millsim::dem {
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+// Uniform double in [0, 1) from a 64-bit engine (same on every platform).
+inline double uniform01(std::mt19937_64& g) { return static_cast<double>(g() >> 11) * 0x1.0p-53; }
+
+// Pair parameters of science.md §4 for bodies a, b (b_wall: infinite radius and mass).
+PairParams make_params(const Material& ma, const Material& mb, double ra, double rb, double massa,
+                       double massb, bool b_wall, const Interaction& in) {
+  PairParams p;
+  const double Ea = ma.youngs(), Eb = mb.youngs();
+  const double estar = 1.0 / ((1 - ma.poisson * ma.poisson) / Ea + (1 - mb.poisson * mb.poisson) / Eb);
+  const double gstar = 1.0 / ((2 - ma.poisson) / ma.shear_modulus + (2 - mb.poisson) / mb.shear_modulus);
+  const double rstar = b_wall ? ra : 1.0 / (1.0 / ra + 1.0 / rb);
+  const double mstar = b_wall ? massa : 1.0 / (1.0 / massa + 1.0 / massb);
+  const double le = std::log(in.restitution);
+  const double beta = le / std::sqrt(le * le + kPi * kPi);
+  const double c56 = 2.0 * std::sqrt(5.0 / 6.0);
+  const double sr = std::sqrt(rstar);
+  p.kn = 4.0 / 3.0 * estar * sr;                               // Eq. 8
+  p.cn = -c56 * beta * std::sqrt(2.0 * estar * sr * mstar);      // Eq. 8, S_n = 2E* sqrt(R* d)
+  p.kt = 8.0 * gstar * sr;                                       // S_t = 8 G* sqrt(R* d)
+  p.ct = -c56 * beta * std::sqrt(8.0 * gstar * sr * mstar);      // Eq. 12
+  p.mu_s = in.sliding_friction;
+  p.mu_r = in.rolling_friction;
+  p.m_R = b_wall ? 2.0 * massa : 2.0 * massa * massb / (massa + massb);  // Eq. 17
+  const double ca = (1 - ma.poisson * ma.poisson) / Ea, cb = (1 - mb.poisson * mb.poisson) / Eb;
+  p.charge_a = ca / (ca + cb);  // share of the deformation of a (Hertz: delta_a : delta_b = ca : cb)
+  return p;
+}
+
+template <class T>
+void permute(std::vector<T>& v, const std::vector<std::int32_t>& order, std::size_t stride,
+             std::vector<T>& tmp) {
+  tmp.resize(v.size());
+  for (std::size_t k = 0; k < order.size(); ++k)
+    for (std::size_t s = 0; s < stride; ++s) tmp[k * stride + s] = v[order[k] * stride + s];
+  v.swap(tmp);
+}
+
+}  // namespace
+
+void append_event_row(std::vector<double>& rows, const ContactEvent& e) {
+  const double r[kEventColumns] = {e.t_start, e.t_end, double(e.type), double(e.id_a),
+                                   double(e.id_b), double(e.sp_a), double(e.sp_b), e.ed_n,
+                                   e.ed_t, e.e_coll, e.f_peak, e.d_peak};
+  rows.insert(rows.end(), r, r + kEventColumns);
+}
+
+Simulation::Simulation(const Scene& scene, int threads) : scene_(scene) {
+  validate(scene_);
+  dt_ = scene_.time_step();
+  skin_ = scene_.skin_distance();
+  nthreads_ = threads > 0 ? threads : omp_get_max_threads();
+  if (nthreads_ < 1) nthreads_ = 1;
+  ns_ = static_cast<int>(scene_.species.size());
+  spmass_.resize(ns_);
+  spinertia_.resize(ns_);
+  for (int s = 0; s < ns_; ++s) {
+    const auto& sp = scene_.species[s];
+    const double r = sp.radius;
+    spmass_[s] = 4.0 / 3.0 * kPi * r * r * r * scene_.materials[sp.material].density;
+    spinertia_[s] = 0.4 * spmass_[s] * r * r;
+  }
+  feed_class_.assign(ns_, -1);
+  const auto fc = scene_.feed_species_by_class();
+  for (std::size_t c = 0; c < fc.size(); ++c) feed_class_[fc[c]] = static_cast<int>(c);
+  n_classes_ = static_cast<int>(fc.size());
+  compliance_ = scene_.feed_feed_charge == "compliance";
+  const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
+
+  pp_.resize(static_cast<std::size_t>(ns_) * ns_);
+  for (int a = 0; a < ns_; ++a)
+    for (int b = 0; b < ns_; ++b) {
+      const auto& sa = scene_.species[a];
+      const auto& sb = scene_.species[b];
+      PairParams p = make_params(scene_.materials[sa.material], scene_.materials[sb.material],
+                                 sa.radius, sb.radius, spmass_[a], spmass_[b], false,
+                                 scene_.interaction(sa.material, sb.material));
+      const bool fa = sa.role == Role::Feed, fb = sb.role == Role::Feed;
+      if (logging) {
+        if (fa && fb) p.log_type = static_cast<int>(ContactType::FeedFeed);
+        else if (fa || fb) p.log_type = static_cast<int>(ContactType::FeedMedia);
+        else if (scene_.log_all_contacts) p.log_type = kLogMediaMedia;
+      }
+      pp_[a * ns_ + b] = p;
+    }
+  std::vector<int> wall_mat;
+  if (scene_.mill.enabled) wall_mat.push_back(scene_.mill.material);
+  for (const auto& pl : scene_.planes) wall_mat.push_back(pl.material);
+  n_wall_types_ = static_cast<int>(wall_mat.size());
+  wp_.resize(static_cast<std::size_t>(ns_) * std::max(1, n_wall_types_));
+  for (int s = 0; s < ns_; ++s)
+    for (int w = 0; w < n_wall_types_; ++w) {
+      const auto& sp = scene_.species[s];
+      PairParams p = make_params(scene_.materials[sp.material], scene_.materials[wall_mat[w]],
+                                 sp.radius, 0.0, spmass_[s], 0.0, true,
+                                 scene_.interaction(sp.material, wall_mat[w]));
+      if (logging) {
+        if (sp.role == Role::Feed) p.log_type = static_cast<int>(ContactType::FeedVessel);
+        else if (scene_.log_all_contacts) p.log_type = kLogMediaVessel;
+      }
+      wp_[s * n_wall_types_ + w] = p;
+    }
+  nslots_ = (scene_.mill.enabled ? (scene_.effects.lifters ? 5 : 3) : 0) +
+            static_cast<int>(scene_.planes.size());
+  fbuf_.resize(nthreads_);
+  tbuf_.resize(nthreads_);
+  rbuf_.resize(nthreads_);
+  acc_.resize(nthreads_);
+  tev_.resize(nthreads_);
+  tdisp_.resize(nthreads_);
+  texc_.resize(nthreads_);
+  troll_.resize(nthreads_);
+}
+
+int Simulation::add_particle(int s, const Vec3& x, const Vec3& v, const Vec3& w) {
+  if (s < 0 || s >= ns_) throw SceneError("species", "add_particle: bad species index");
+  const int id = static_cast<int>(pos_.size());
+  pos_.push_back(x);
+  vel_.push_back(v);
+  omg_.push_back(w);
+  frc_.push_back({});
+  trq_.push_back({});
+  xref_.push_back(x);
+  rad_.push_back(scene_.species[s].radius);
+  mass_.push_back(spmass_[s]);
+  inertia_.push_back(spinertia_[s]);
+  invm_.push_back(1.0 / spmass_[s]);
+  invi_.push_back(1.0 / spinertia_[s]);
+  roll_.push_back(0.0);
+  spc_.push_back(s);
+  id_.push_back(id);
+  whist_.resize(whist_.size() + nslots_);
+  wlog_.resize(wlog_.size() + nslots_);
+  invalidate();
+  return id;
+}
+
+std::size_t Simulation::index_of(int id) const {
+  for (std::size_t i = 0; i < id_.size(); ++i)
+    if (id_[i] == id) return i;
+  throw std::out_of_range("Simulation::index_of: no particle with this id");
+}
+
+double Simulation::drum_speed(double t) const {
+  if (!scene_.mill.enabled || !rotating_ || t < t_rot0_) return 0.0;
+  const double ramp = scene_.mill.ramp_time;
+  if (ramp <= 0) return scene_.mill.speed;
+  return scene_.mill.speed * std::min(1.0, (t - t_rot0_) / ramp);
+}
+
+void Simulation::start_rotation(double t0) {
+  rotating_ = true;
+  t_rot0_ = t0;
+}
+
+double Simulation::mean_speed() const {
+  double s = 0;
+  for (const auto& v : vel_) s += norm(v);
+  return vel_.empty() ? 0.0 : s / static_cast<double>(vel_.size());
+}
+
+void Simulation::init_spectrum(Spectrum& spec, int windows) const {
+  spec.feed_feed_charge = scene_.feed_feed_charge;
+  spec.resize(windows, n_classes_);
+  for (int s = 0; s < ns_; ++s) {
+    const int c = feed_class_[s];
+    if (c < 0) continue;
+    spec.class_size[c] = 2.0 * scene_.species[s].radius;
+    spec.class_mass[c] = spmass_[s];
+    spec.class_count[c] = 0;
+  }
+  for (const int s : spc_)
+    if (feed_class_[s] >= 0) spec.class_count[feed_class_[s]] += 1;
+}
+
+// ---------------------------------------------------------------------------------------
+// Insertion.
+
+namespace {
+struct InsertGrid {
+  Vec3 lo;
+  double h = 1;
+  int nx = 1, ny = 1, nz = 1;
+  std::vector<std::vector<int>> cells;
+  void init(const Vec3& l, const Vec3& hi, double cell) {
+    lo = l;
+    h = cell;
+    nx = std::max(1, static_cast<int>((hi.x - l.x) / h) + 1);
+    ny = std::max(1, static_cast<int>((hi.y - l.y) / h) + 1);
+    nz = std::max(1, static_cast<int>((hi.z - l.z) / h) + 1);
+    cells.assign(static_cast<std::size_t>(nx) * ny * nz, {});
+  }
+  int cx(double v, double o, int n) const { return std::clamp(static_cast<int>((v - o) / h), 0, n - 1); }
+};
+}  // namespace
+
+bool Simulation::fits(const Vec3& x, double r) const {
+  if (!scene_.mill.enabled || !scene_.effects.lifters) return true;
+  const auto& m = scene_.mill;
+  const auto& L = m.lifters;
+  for (int k = 0; k < L.count; ++k) {
+    const double a = phi_ + 2.0 * kPi * k / L.count;
+    const Vec3 er{std::cos(a), std::sin(a), 0}, et{-std::sin(a), std::cos(a), 0};
+    const double u = dot(x, er), v = dot(x, et);
+    const double cu = std::clamp(u, m.radius - L.height, m.radius);
+    const double cv = std::clamp(v, -0.5 * L.width, 0.5 * L.width);
+    if ((u - cu) * (u - cu) + (v - cv) * (v - cv) < r * r) return false;
+  }
+  return true;
+}
+
+namespace {
+// Random sequential insertion of `todo` (species, count) into a region, checking overlaps
+// with a cell grid (small particles) and a brute-force list (large ones).
+template <class Sample, class Fits>
+void rsa_insert(Simulation& sim, const Scene& sc, std::vector<std::pair<int, std::int64_t>> todo,
+                const Vec3& lo, const Vec3& hi, std::uint64_t seed, Sample sample, Fits fits,
+                double region_volume) {
+  std::mt19937_64 g(seed);
+  double rmin = std::numeric_limits<double>::infinity(), solid = 0;
+  for (const auto& sp : sc.species) rmin = std::min(rmin, sp.radius);
+  for (const auto& [s, c] : todo) {
+    const double r = sc.species[s].radius;
+    solid += static_cast<double>(c) * 4.0 / 3.0 * kPi * r * r * r;
+  }
+  for (std::size_t i = 0; i < sim.size(); ++i) {
+    const double r = sim.radii()[i];
+    solid += 4.0 / 3.0 * kPi * r * r * r;
+  }
+  std::stable_sort(todo.begin(), todo.end(), [&](const auto& a, const auto& b) {
+    return sc.species[a.first].radius > sc.species[b.first].radius;
+  });
+  const double rsplit = 2.0 * rmin * (1 + 1e-9);
+  double rsmall = 0;
+  for (const auto& sp : sc.species)
+    if (sp.radius <= rsplit) rsmall = std::max(rsmall, sp.radius);
+  InsertGrid grid;
+  grid.init(lo, hi, 2.0 * rsmall);
+  std::vector<Vec3> big_x;
+  std::vector<double> big_r;
+  // Small particles are stored by position in a flat list, referenced from the grid.
+  std::vector<Vec3> small_x;
+  std::vector<double> small_r;
+  auto add = [&](const Vec3& x, double r) {
+    if (r > rsplit) { big_x.push_back(x); big_r.push_back(r); return; }
+    const int cx = grid.cx(x.x, lo.x, grid.nx), cy = grid.cx(x.y, lo.y, grid.ny), cz = grid.cx(x.z, lo.z, grid.nz);
+    grid.cells[(static_cast<std::size_t>(cz) * grid.ny + cy) * grid.nx + cx].push_back(static_cast<int>(small_x.size()));
+    small_x.push_back(x);
+    small_r.push_back(r);
+  };
+  for (std::size_t i = 0; i < sim.size(); ++i) add(sim.positions()[i], sim.radii()[i]);
+  auto free_at = [&](const Vec3& x, double r) {
+    for (std::size_t b = 0; b < big_x.size(); ++b) {
+      const Vec3 d = x - big_x[b];
+      const double s = r + big_r[b];
+      if (dot(d, d) < s * s) return false;
+    }
+    const int reach = static_cast<int>(std::ceil((r + rsmall) / grid.h));
+    const int cx = grid.cx(x.x, lo.x, grid.nx), cy = grid.cx(x.y, lo.y, grid.ny), cz = grid.cx(x.z, lo.z, grid.nz);
+    for (int z = std::max(0, cz - reach); z <= std::min(grid.nz - 1, cz + reach); ++z)
+      for (int y = std::max(0, cy - reach); y <= std::min(grid.ny - 1, cy + reach); ++y)
+        for (int xx = std::max(0, cx - reach); xx <= std::min(grid.nx - 1, cx + reach); ++xx)
+          for (int k : grid.cells[(static_cast<std::size_t>(z) * grid.ny + y) * grid.nx + xx]) {
+            const Vec3 d = x - small_x[k];
+            const double s = r + small_r[k];
+            if (dot(d, d) < s * s) return false;
+          }
+    return true;
+  };
+  const int max_tries = 20000;
+  for (const auto& [s, count] : todo) {
+    const double r = sc.species[s].radius;
+    std::ostringstream key;
+    key << "species[" << s << "].count";
+    if (solid > 0.55 * region_volume) {
+      std::ostringstream os;
+      os << "the particles cannot fit: their solid volume is " << solid / region_volume
+         << " of the vessel volume (random insertion needs well below 0.55); reduce the counts";
+      throw SceneError(key.str(), os.str());
+    }
+    for (std::int64_t c = 0; c < count; ++c) {
+      bool placed = false;
+      for (int tries = 0; tries < max_tries; ++tries) {
+        const Vec3 x = sample(g, r);
+        if (!fits(x, r) || !free_at(x, r)) continue;
+        add(x, r);
+        sim.add_particle(s, x);
+        placed = true;
+        break;
+      }
+      if (!placed) {
+        std::ostringstream os;
+        os << "cannot place particle " << c + 1 << " of " << count << " of species '"
+           << sc.species[s].name << "' (radius " << r << " m) after " << max_tries
+           << " random tries: the vessel is too full (solid fraction " << solid / region_volume
+           << ")";
+        throw SceneError(key.str(), os.str());
+      }
+    }
+  }
+}
+}  // namespace
+
+void Simulation::insert_in_mill(std::uint64_t seed) {
+  if (!scene_.mill.enabled) throw SceneError("mill", "insert_in_mill: the scene has no mill");
+  const auto& m = scene_.mill;
+  std::vector<std::pair<int, std::int64_t>> todo;
+  for (int s = 0; s < ns_; ++s)
+    if (scene_.species[s].count > 0) todo.push_back({s, scene_.species[s].count});
+  const Vec3 lo{-m.radius, -m.radius, -0.5 * m.length}, hi{m.radius, m.radius, 0.5 * m.length};
+  auto sample = [&](std::mt19937_64& g, double r) {
+    const double R = m.radius - r;
+    for (;;) {
+      const double x = (2 * uniform01(g) - 1) * R, y = (2 * uniform01(g) - 1) * R;
+      const double z = (2 * uniform01(g) - 1) * (0.5 * m.length - r);
+      if (x * x + y * y <= R * R) return Vec3{x, y, z};
+    }
+  };
+  auto fit = [&](const Vec3& x, double r) { return fits(x, r); };
+  rsa_insert(*this, scene_, todo, lo, hi, seed, sample, fit, kPi * m.radius * m.radius * m.length);
+}
+
+void Simulation::insert_in_box(int s, std::int64_t count, const Vec3& lo, const Vec3& hi,
+                               std::uint64_t seed) {
+  const double r = scene_.species.at(s).radius;
+  if (hi.x - lo.x < 2 * r || hi.y - lo.y < 2 * r || hi.z - lo.z < 2 * r)
+    throw SceneError("bed.box", "box smaller than a particle");
+  auto sample = [&](std::mt19937_64& g, double rr) {
+    return Vec3{lo.x + rr + uniform01(g) * (hi.x - lo.x - 2 * rr),
+                lo.y + rr + uniform01(g) * (hi.y - lo.y - 2 * rr),
+                lo.z + rr + uniform01(g) * (hi.z - lo.z - 2 * rr)};
+  };
+  auto fit = [](const Vec3&, double) { return true; };
+  rsa_insert(*this, scene_, {{s, count}}, lo, hi, seed, sample, fit,
+             (hi.x - lo.x) * (hi.y - lo.y) * (hi.z - lo.z));
+}
+
+// ---------------------------------------------------------------------------------------
+// Neighbour list.
+
+void Simulation::rebuild() {
+  const std::size_t N = pos_.size();
+  ++rebuilds_;
+  const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
+  // 1. Contacts in progress, keyed by the pair of particle ids.
+  carried_.clear();
+  if (list_valid_ || !hist_.empty()) {
+    for (std::size_t i = 0; i + 1 < row_.size(); ++i)
+      for (int k = row_[i]; k < row_[i + 1]; ++k)
+        if (hist_[k].touching)
+          carried_.push_back({id_[i], id_[nbr_[k]], hist_[k], logging ? lhist_[k] : LogHist{}});
+  }
+  if (N == 0) {
+    row_.assign(1, 0);
+    nbr_.clear();
+    hist_.clear();
+    lhist_.clear();
+    list_valid_ = true;
+    return;
+  }
+  // 2. Cell grid over the particles' bounding box; cell size from the small particles.
+  Vec3 lo = pos_[0], hi = pos_[0];
+  double rmin = rad_[0];
+  for (std::size_t i = 0; i < N; ++i) {
+    lo.x = std::min(lo.x, pos_[i].x); lo.y = std::min(lo.y, pos_[i].y); lo.z = std::min(lo.z, pos_[i].z);
+    hi.x = std::max(hi.x, pos_[i].x); hi.y = std::max(hi.y, pos_[i].y); hi.z = std::max(hi.z, pos_[i].z);
+    rmin = std::min(rmin, rad_[i]);
+  }
+  const double rsplit = 2.0 * rmin * (1 + 1e-9);
+  double rsmall = 0;
+  for (std::size_t i = 0; i < N; ++i)
+    if (rad_[i] <= rsplit) rsmall = std::max(rsmall, rad_[i]);
+  double h = 2.0 * rsmall + skin_;
+  int nx, ny, nz;
+  for (;;) {
+    nx = static_cast<int>((hi.x - lo.x) / h) + 1;
+    ny = static_cast<int>((hi.y - lo.y) / h) + 1;
+    nz = static_cast<int>((hi.z - lo.z) / h) + 1;
+    if (static_cast<double>(nx) * ny * nz <= std::max<double>(4096.0, 8.0 * N)) break;
+    h *= 1.25;
+  }
+  const int ncell = nx * ny * nz;
+  auto cell_coord = [&](double v, double o) { return static_cast<int>((v - o) / h); };
+  cell_of_.resize(N);
+  cell_start_.assign(ncell + 1, 0);
+  for (std::size_t i = 0; i < N; ++i) {
+    const int c = (cell_coord(pos_[i].z, lo.z) * ny + cell_coord(pos_[i].y, lo.y)) * nx +
+                  cell_coord(pos_[i].x, lo.x);
+    cell_of_[i] = c;
+    ++cell_start_[c + 1];
+  }
+  for (int c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
+  // 3. Re-sort particles by cell (stable: deterministic).
+  order_.resize(N);
+  {
+    std::vector<std::int32_t>& fill = carried_start_;  // scratch
+    fill.assign(cell_start_.begin(), cell_start_.end() - 1);
+    for (std::size_t i = 0; i < N; ++i) order_[fill[cell_of_[i]]++] = static_cast<std::int32_t>(i);
+  }
+  {
+    permute(pos_, order_, 1, scratch_v_);
+    permute(vel_, order_, 1, scratch_v_);
+    permute(omg_, order_, 1, scratch_v_);
+    permute(frc_, order_, 1, scratch_v_);
+    permute(trq_, order_, 1, scratch_v_);
+    std::vector<double> td;
+    permute(rad_, order_, 1, td);
+    permute(invm_, order_, 1, td);
+    permute(invi_, order_, 1, td);
+    permute(mass_, order_, 1, td);
+    permute(inertia_, order_, 1, td);
+    std::vector<std::int32_t> ti;
+    permute(spc_, order_, 1, ti);
+    permute(id_, order_, 1, ti);
+    permute(cell_of_, order_, 1, ti);
+    if (nslots_ > 0) {
+      std::vector<ContactHist> th;
+      permute(whist_, order_, nslots_, th);
+      std::vector<LogHist> tl;
+      permute(wlog_, order_, nslots_, tl);
+    }
+  }
+  // 4. Half list. Small-small pairs: own cell (j > i) + 13 forward cells (all j > i).
+  // Pairs with a large particle: in the large particle's row, from a wider cell range;
+  // large-large pairs by brute force.
+  std::vector<std::int32_t> large;
+  for (std::size_t i = 0; i < N; ++i)
+    if (rad_[i] > rsplit) large.push_back(static_cast<std::int32_t>(i));
+  auto is_large = [&](std::size_t i) { return rad_[i] > rsplit; };
+  static const int fwd[13][3] = {{1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0},  {-1, -1, 1},
+                                 {0, -1, 1}, {1, -1, 1}, {-1, 0, 1}, {0, 0, 1},  {1, 0, 1},
+                                 {-1, 1, 1}, {0, 1, 1},  {1, 1, 1}};
+  row_.resize(N + 1);
+  nbr_.clear();
+  const double sk = skin_;
+  for (std::size_t i = 0; i < N; ++i) {
+    row_[i] = static_cast<std::int32_t>(nbr_.size());
+    const Vec3 xi = pos_[i];
+    const double ri = rad_[i];
+    const int c = cell_of_[i];
+    const int cx = c % nx, cy = (c / nx) % ny, cz = c / (nx * ny);
+    auto test = [&](std::size_t j) {
+      const Vec3 d = xi - pos_[j];
+      const double s = ri + rad_[j] + sk;
+      if (dot(d, d) < s * s) nbr_.push_back(static_cast<std::int32_t>(j));
+    };
+    if (!is_large(i)) {
+      for (int j = static_cast<int>(i) + 1; j < cell_start_[c + 1]; ++j)
+        if (!is_large(j)) test(j);
+      for (const auto& o : fwd) {
+        const int x = cx + o[0], y = cy + o[1], z = cz + o[2];
+        if (x < 0 || x >= nx || y < 0 || y >= ny || z < 0 || z >= nz) continue;
+        const int cc = (z * ny + y) * nx + x;
+        for (int j = cell_start_[cc]; j < cell_start_[cc + 1]; ++j)
+          if (!is_large(j)) test(j);
+      }
+    } else {
+      const int reach = static_cast<int>(std::ceil((ri + rsmall + sk) / h));
+      for (int z = std::max(0, cz - reach); z <= std::min(nz - 1, cz + reach); ++z)
+        for (int y = std::max(0, cy - reach); y <= std::min(ny - 1, cy + reach); ++y)
+          for (int x = std::max(0, cx - reach); x <= std::min(nx - 1, cx + reach); ++x) {
+            const int cc = (z * ny + y) * nx + x;
+            for (int j = cell_start_[cc]; j < cell_start_[cc + 1]; ++j)
+              if (!is_large(j)) test(j);
+          }
+      for (const int j : large)
+        if (static_cast<std::size_t>(j) > i) test(j);
+    }
+  }
+  row_[N] = static_cast<std::int32_t>(nbr_.size());
+  const std::size_t M = nbr_.size();
+  // 5. Carry the history of contacts in progress to their new slots.
+  hist_.assign(M, ContactHist{});
+  if (logging) lhist_.assign(M, LogHist{});
+  if (!carried_.empty()) {
+    std::vector<std::int32_t>& cs = carried_start_;
+    cs.assign(N + 1, 0);
+    for (const auto& c : carried_) ++cs[std::min(c.id_a, c.id_b) + 1];
+    for (std::size_t i = 0; i < N; ++i) cs[i + 1] += cs[i];
+    std::vector<std::int32_t> slot(carried_.size());
+    {
+      std::vector<std::int32_t> fill(cs.begin(), cs.end() - 1);
+      for (std::size_t k = 0; k < carried_.size(); ++k)
+        slot[fill[std::min(carried_[k].id_a, carried_[k].id_b)]++] = static_cast<std::int32_t>(k);
+    }
+    for (std::size_t i = 0; i < N; ++i)
+      for (int k = row_[i]; k < row_[i + 1]; ++k) {
+        const int a = id_[i], b = id_[nbr_[k]];
+        const int l = std::min(a, b), u = std::max(a, b);
+        for (int q = cs[l]; q < cs[l + 1]; ++q) {
+          const Carried& c = carried_[slot[q]];
+          if (std::max(c.id_a, c.id_b) != u) continue;
+          ContactHist hh = c.h;
+          if (c.id_a != a) {  // orientation flipped: vectors are "on a"
+            hh.spring = -hh.spring;
+            hh.ftd_prev = -hh.ftd_prev;
+            hh.fts_prev = -hh.fts_prev;
+            hh.f_prev = -hh.f_prev;
+          }
+          hist_[k] = hh;
+          if (logging) lhist_[k] = c.l;
+          break;
+        }
+      }
+  }
+  // 6. Thread partitions: rows balanced by entries, particles evenly.
+  row_split_.assign(nthreads_ + 1, static_cast<int>(N));
+  part_split_.resize(nthreads_ + 1);
+  row_split_[0] = 0;
+  const double total = static_cast<double>(M) + 2.0 * N;
+  int t = 1;
+  for (std::size_t i = 0; i < N && t < nthreads_; ++i) {
+    const double done = static_cast<double>(row_[i + 1]) + 2.0 * (i + 1);
+    if (done >= total * t / nthreads_) row_split_[t++] = static_cast<int>(i + 1);
+  }
+  for (; t < nthreads_; ++t) row_split_[t] = static_cast<int>(N);
+  for (int q = 0; q <= nthreads_; ++q) part_split_[q] = static_cast<int>(N * q / nthreads_);
+  for (int q = 1; q < nthreads_; ++q) {
+    fbuf_[q].resize(N);
+    tbuf_[q].resize(N);
+    rbuf_[q].resize(N);
+  }
+  xref_ = pos_;
+  list_valid_ = true;
+}
+
+// ---------------------------------------------------------------------------------------
+// Forces.
+
+template <class F>
+void Simulation::pair_forces(int tid) {
+  Vec3* fb = tid == 0 ? frc_.data() : fbuf_[tid].data();
+  Vec3* tb = tid == 0 ? trq_.data() : tbuf_[tid].data();
+  double* rb = tid == 0 ? roll_.data() : rbuf_[tid].data();
+  EnergyAcc& acc = acc_[tid];
+  const Vec3* x = pos_.data();
+  const Vec3* v = vel_.data();
+  const Vec3* w = omg_.data();
+  const double* rad = rad_.data();
+  const std::int32_t* sp = spc_.data();
+  const std::int32_t* nb = nbr_.data();
+  ContactHist* hist = hist_.data();
+  LogHist* lhist = F::log ? lhist_.data() : nullptr;
+  const double dt = dt_, t = t_;
+  const int r0 = row_split_[tid], r1 = row_split_[tid + 1];
+  for (int i = r0; i < r1; ++i) {
+    const Vec3 xi = x[i], vi = v[i], wi = w[i];
+    const double ri = rad[i];
+    const PairParams* ppi = &pp_[static_cast<std::size_t>(sp[i]) * ns_];
+    Vec3 fi{}, ti{};
+    double rolli = 0;
+    const int k1 = row_[i + 1];
+    for (int k = row_[i]; k < k1; ++k) {
+      const int j = nb[k];
+      const Vec3 d = xi - x[j];
+      const double r2 = dot(d, d);
+      const double rj = rad[j];
+      const double sr = ri + rj;
+      ContactHist& h = hist[k];
+      if (r2 >= sr * sr) {
+        if (h.touching) {
+          const double dist = std::sqrt(r2);
+          const Vec3 n = d * (1.0 / dist);
+          const Vec3 vrel = (vi - v[j]) - cross(ri * wi + rj * w[j], n);
+          end_contact<F>(n, vrel, dt, h, F::log ? &lhist[k] : nullptr, acc);
+          if constexpr (F::log) {
+            const PairParams& p = ppi[sp[j]];
+            if (p.log_type >= 0) {
+              const LogHist& l = lhist[k];
+              tev_[tid].push_back({l.t_start, t, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak,
+                                   id_[i], id_[j], static_cast<std::int16_t>(sp[i]),
+                                   static_cast<std::int16_t>(sp[j]),
+                                   static_cast<std::int16_t>(p.log_type)});
+            }
+          }
+        }
+        continue;
+      }
+      const double dist = std::sqrt(r2);
+      const Vec3 n = d * (1.0 / dist);
+      const double delta = sr - dist;
+      const Vec3 vrel = (vi - v[j]) - cross(ri * wi + rj * w[j], n);
+      const PairParams& p = ppi[sp[j]];
+      const ContactOut o = eval_contact<F>(p, n, delta, vrel, dt, t, h,
+                                           F::log ? &lhist[k] : nullptr, acc);
+      fi += o.force;
+      fb[j] -= o.force;
+      if constexpr (F::tangential) {
+        const Vec3 c = cross(n, o.ft);
+        ti -= ri * c;
+        tb[j] -= rj * c;
+      }
+      if constexpr (F::rolling) {
+        const double m = p.mu_r * std::fabs(o.fn);
+        rolli += m * ri;
+        rb[j] += m * rj;
+      }
+    }
+    fb[i] += fi;
+    if constexpr (F::tangential) tb[i] += ti;
+    if constexpr (F::rolling) rb[i] += rolli;
+  }
+}
+
+template <class F>
+void Simulation::wall_forces(std::size_t i, int tid) {
+  const Vec3 x = pos_[i], v = vel_[i], w = omg_[i];
+  const double r = rad_[i];
+  const int s = spc_[i];
+  EnergyAcc& acc = acc_[tid];
+  ContactHist* wh = &whist_[i * nslots_];
+  LogHist* wl = F::log ? &wlog_[i * nslots_] : nullptr;
+  Vec3 f{}, tq{};
+  double roll = 0;
+  const double om = drum_speed(t_);
+  // One wall contact (or its end); b is the wall, n from the wall to the particle.
+  auto contact = [&](int slot, int wtype, const Vec3& n, double delta, const Vec3& rc,
+                     const Vec3& vw, bool drum) {
+    ContactHist& h = wh[slot];
+    const Vec3 vrel = v - r * cross(w, n) - vw;
+    const PairParams& p = wp_[s * n_wall_types_ + wtype];
+    if (delta <= 0) {
+      if (h.touching) {
+        acc.w_wall += 0.5 * dot(h.f_prev, vw) * dt_;
+        end_contact<F>(n, vrel, dt_, h, F::log ? &wl[slot] : nullptr, acc);
+        if constexpr (F::log) {
+          if (p.log_type >= 0) {
+            const LogHist& l = wl[slot];
+            tev_[tid].push_back({l.t_start, t_, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak,
+                                 id_[i], -1 - slot, static_cast<std::int16_t>(s), -1,
+                                 static_cast<std::int16_t>(p.log_type)});
+          }
+        }
+      }
+      return;
+    }
+    const ContactOut o = eval_contact<F>(p, n, delta, vrel, dt_, t_, h,
+                                         F::log ? &wl[slot] : nullptr, acc);
+    acc.w_wall += 0.5 * dot(h.f_prev + o.force, vw) * dt_;  // trapezoid, contact.hpp
+    h.f_prev = o.force;
+    if (drum) acc.torque += cross(rc, o.force).z;
+    f += o.force;
+    if constexpr (F::tangential) tq -= r * cross(n, o.ft);
+    if constexpr (F::rolling) roll += p.mu_r * std::fabs(o.fn) * r;
+  };
+  int base = 0;
+  if (scene_.mill.enabled) {
+    const auto& m = scene_.mill;
+    const double R = m.radius, hl = 0.5 * m.length;
+    const double rxy2 = x.x * x.x + x.y * x.y;
+    // Shell (inner cylinder surface, treated locally as a plane: R* = R of the particle).
+    if (rxy2 > (R - r) * (R - r) || wh[kSlotShell].touching) {
+      const double rxy = std::sqrt(rxy2);
+      const double inv = rxy > 0 ? 1.0 / rxy : 0.0;
+      const Vec3 n{-x.x * inv, -x.y * inv, 0.0};
+      const Vec3 rc{x.x * inv * R, x.y * inv * R, x.z};
+      contact(kSlotShell, 0, n, rxy + r - R, rc, Vec3{-om * rc.y, om * rc.x, 0.0}, true);
+      const double exc = rxy - R;
+      if (exc > texc_[tid]) texc_[tid] = exc;
+    }
+    // End caps z = -L/2 and z = +L/2, rotating with the drum.
+    const Vec3 vcap{-om * x.y, om * x.x, 0.0};
+    if (x.z - r < -hl || wh[kSlotCapLo].touching)
+      contact(kSlotCapLo, 0, Vec3{0, 0, 1}, -hl - (x.z - r), Vec3{x.x, x.y, -hl}, vcap, true);
+    if (x.z + r > hl || wh[kSlotCapHi].touching)
+      contact(kSlotCapHi, 0, Vec3{0, 0, -1}, x.z + r - hl, Vec3{x.x, x.y, hl}, vcap, true);
+    const double ez = std::fabs(x.z) - hl;
+    if (ez > texc_[tid]) texc_[tid] = ez;
+    base = 3;
+    if (scene_.effects.lifters) {
+      const auto& L = m.lifters;
+      bool used[2] = {false, false};
+      auto geom = [&](int k, Vec3& n, double& delta, Vec3& rc) {
+        const double a = phi_ + 2.0 * kPi * k / L.count;
+        const double ca = std::cos(a), sa = std::sin(a);
+        const Vec3 er{ca, sa, 0}, et{-sa, ca, 0};
+        const double u = dot(x, er), vv = dot(x, et);
+        const double cu = std::clamp(u, R - L.height, R), cv = std::clamp(vv, -0.5 * L.width, 0.5 * L.width);
+        const double du = u - cu, dv = vv - cv;
+        const double d2 = du * du + dv * dv;
+        if (d2 > 0) {
+          const double d = std::sqrt(d2);
+          n = (du / d) * er + (dv / d) * et;
+          delta = r - d;
+        } else {  // centre inside the bar: push out through the inner face
+          n = -er;
+          delta = r + (u - (R - L.height));
+        }
+        rc = cu * er + cv * et + Vec3{0, 0, x.z};
+      };
+      if (rxy2 > (R - L.height - r) * (R - L.height - r)) {
+        for (int k = 0; k < L.count; ++k) {
+          Vec3 n, rc;
+          double delta;
+          geom(k, n, delta, rc);
+          int slot = -1;
+          for (int q = 0; q < 2; ++q)
+            if (wh[kSlotLifter + q].touching && wh[kSlotLifter + q].key == k) slot = q;
+          if (delta <= 0 && slot < 0) continue;
+          if (slot < 0)
+            for (int q = 0; q < 2; ++q)
+              if (!wh[kSlotLifter + q].touching && !used[q]) { slot = q; break; }
+          if (slot < 0) continue;  // a third simultaneous lifter contact: not possible here
+          used[slot] = true;
+          contact(kSlotLifter + slot, 0, n, delta, rc, Vec3{-om * rc.y, om * rc.x, 0.0}, true);
+          wh[kSlotLifter + slot].key = k;
+        }
+      }
+      for (int q = 0; q < 2; ++q)
+        if (!used[q] && wh[kSlotLifter + q].touching) {
+          Vec3 n, rc;
+          double delta;
+          geom(wh[kSlotLifter + q].key, n, delta, rc);
+          contact(kSlotLifter + q, 0, n, std::min(delta, 0.0), rc, Vec3{-om * rc.y, om * rc.x, 0.0}, true);
+        }
+      base = 5;
+    }
+  }
+  const int wt0 = scene_.mill.enabled ? 1 : 0;
+  for (std::size_t p = 0; p < scene_.planes.size(); ++p) {
+    const Plane& pl = scene_.planes[p];
+    const double dist = dot(x - pl.point, pl.normal);
+    const int slot = base + static_cast<int>(p);
+    if (dist < r || wh[slot].touching)
+      contact(slot, wt0 + static_cast<int>(p), pl.normal, r - dist, x - dist * pl.normal, pl.velocity, false);
+  }
+  frc_[i] += f;
+  if constexpr (F::tangential) trq_[i] += tq;
+  if constexpr (F::rolling) roll_[i] += roll;
+}
+
+template <class F>
+void Simulation::compute_forces(bool kick) {
+  const std::size_t N = pos_.size();
+  const Vec3 g = scene_.effects.gravity ? scene_.gravity : Vec3{};
+  const double hdt = 0.5 * dt_;
+  for (int q = 0; q < nthreads_; ++q) troll_[q] = 0;
+#pragma omp parallel num_threads(nthreads_)
+  {
+    const int tid = omp_get_thread_num();
+    {
+      Vec3* fb = tid == 0 ? frc_.data() : fbuf_[tid].data();
+      Vec3* tb = tid == 0 ? trq_.data() : tbuf_[tid].data();
+      double* rb = tid == 0 ? roll_.data() : rbuf_[tid].data();
+      std::fill(fb, fb + N, Vec3{});
+      if constexpr (F::tangential) std::fill(tb, tb + N, Vec3{});
+      else if (tid == 0) std::fill(tb, tb + N, Vec3{});
+      if constexpr (F::rolling) std::fill(rb, rb + N, 0.0);
+    }
+    pair_forces<F>(tid);
+#pragma omp barrier
+    double droll = 0;
+    for (int i = part_split_[tid]; i < part_split_[tid + 1]; ++i) {
+      for (int q = 1; q < nthreads_; ++q) {
+        frc_[i] += fbuf_[q][i];
+        if constexpr (F::tangential) trq_[i] += tbuf_[q][i];
+        if constexpr (F::rolling) roll_[i] += rbuf_[q][i];
+      }
+      if (nslots_ > 0) wall_forces<F>(i, tid);
+      frc_[i] += mass_[i] * g;
+      Vec3 wh{};
+      if constexpr (F::rolling) {
+        // Eq. 15, type A: constant torque opposing the particle's own rotation, the sum of
+        // mu_r |F_n| R over its contacts.
+        const double wn = norm(omg_[i]);
+        if (wn > 0 && roll_[i] > 0) {
+          wh = omg_[i] * (1.0 / wn);
+          trq_[i] -= roll_[i] * wh;
+        }
+      }
+      if (kick) {
+        vel_[i] += (hdt * invm_[i]) * frc_[i];
+        omg_[i] += (hdt * invi_[i]) * trq_[i];
+        // Rolling dissipation with the full-step velocity: exact ledger (contact.hpp).
+        if constexpr (F::rolling) droll += roll_[i] * dot(wh, omg_[i]) * dt_;
+      }
+    }
+    troll_[tid] = droll;
+  }
+}
+
+template <class F>
+void Simulation::run_steps(std::int64_t n) {
+  if (!list_valid_) rebuild();
+  if (!forces_valid_) {
+    compute_forces<F>(false);
+    process_events();
+    forces_valid_ = true;
+  }
+  const std::size_t N = pos_.size();
+  const double hdt = 0.5 * dt_, dt = dt_;
+  const double lim = 0.25 * skin_ * skin_;  // (skin/2)^2
+  for (std::int64_t s = 0; s < n; ++s) {
+    double maxd = 0;
+#pragma omp parallel for num_threads(nthreads_) schedule(static) reduction(max : maxd)
+    for (std::size_t i = 0; i < N; ++i) {
+      vel_[i] += (hdt * invm_[i]) * frc_[i];
+      omg_[i] += (hdt * invi_[i]) * trq_[i];
+      pos_[i] += dt * vel_[i];
+      const Vec3 d = pos_[i] - xref_[i];
+      maxd = std::max(maxd, dot(d, d));
+    }
+    phi_ += drum_speed(t_ + hdt) * dt;
+    t_ += dt;
+    if (maxd > lim) rebuild();
+    compute_forces<F>(true);
+    process_events();
+    ++steps_;
+  }
+}
+
+void Simulation::process_events() {
+  for (int q = 0; q < nthreads_; ++q) {
+    const EnergyAcc& a = acc_[q];
+    energy_.d_normal += a.d_normal;
+    energy_.d_tangential += a.d_tangential;
+    energy_.d_sliding += a.d_sliding;
+    energy_.w_wall += a.w_wall;
+    energy_.d_rolling += troll_[q];
+    torque_int_ += a.torque * dt_;
+    acc_[q] = EnergyAcc{};
+    troll_[q] = 0;
+    max_excursion_ = std::max(max_excursion_, texc_[q]);
+    for (const auto& e : tev_[q]) emit(q, e);
+    tev_[q].clear();
+  }
+}
+
+void Simulation::emit(int, const ContactEvent& e) {
+  ++logged_;
+  if (collect_all_) events_.push_back(e);
+  if (sampling_ && e.type <= static_cast<int>(ContactType::FeedVessel)) {
+    if (e.t_start < t_sample0_) {
+      ++dropped_early_;
+      return;
+    }
+    bin_event(e);
+    if (raw_) append_event_row(raw_rows_, e);
+  }
+}
+
+void Simulation::bin_event(const ContactEvent& e) {
+  Spectrum& sp = *spec_;
+  int w = static_cast<int>((e.t_end - t_sample0_) / window_len_);
+  w = std::clamp(w, 0, sp.n_windows - 1);
+  const double ed = e.ed_n + e.ed_t;
+  const auto type = static_cast<ContactType>(e.type);
+  auto charge = [&](int c, double share) {
+    sp.add_impact(w, EnergyMeasure::Dissipated, c, type, share * ed);
+    sp.add_impact(w, EnergyMeasure::Collision, c, type, share * e.e_coll);
+  };
+  auto count = [&](int c) {
+    const std::size_t k = sp.contact_index(w, c, type);
+    sp.contacts[k] += 1;
+    sp.ed_normal[k] += e.ed_n;
+    sp.ed_tangential[k] += e.ed_t;
+  };
+  if (type == ContactType::FeedFeed) {
+    const int ca = feed_class_[e.sp_a], cb = feed_class_[e.sp_b];
+    const double sa = compliance_ ? pp_[e.sp_a * ns_ + e.sp_b].charge_a : 1.0;
+    const double sb = compliance_ ? 1.0 - sa : 1.0;
+    charge(ca, sa);
+    charge(cb, sb);
+    count(ca);
+    if (cb != ca) count(cb);
+  } else if (type == ContactType::FeedMedia) {
+    const int c = feed_class_[e.sp_a] >= 0 ? feed_class_[e.sp_a] : feed_class_[e.sp_b];
+    charge(c, 1.0);
+    count(c);
+  } else {
+    const int c = feed_class_[e.sp_a];
+    charge(c, 1.0);
+    count(c);
+  }
+}
+
+void Simulation::begin_sampling(Spectrum* spec, double t0, double window_len, bool raw) {
+  spec_ = spec;
+  t_sample0_ = t0;
+  window_len_ = window_len;
+  raw_ = raw;
+  sampling_ = spec != nullptr;
+}
+
+void Simulation::end_sampling() { sampling_ = false; }
+
+void Simulation::flush_open_contacts() {
+  const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
+  if (!logging || !list_valid_) return;
+  for (std::size_t i = 0; i + 1 < row_.size(); ++i)
+    for (int k = row_[i]; k < row_[i + 1]; ++k) {
+      if (!hist_[k].touching) continue;
+      const int j = nbr_[k];
+      const PairParams& p = pp_[spc_[i] * ns_ + spc_[j]];
+      if (p.log_type < 0) continue;
+      const LogHist& l = lhist_[k];
+      emit(0, {l.t_start, t_, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak, id_[i], id_[j],
+               static_cast<std::int16_t>(spc_[i]), static_cast<std::int16_t>(spc_[j]),
+               static_cast<std::int16_t>(p.log_type)});
+    }
+  for (std::size_t i = 0; i < pos_.size(); ++i)
+    for (int q = 0; q < nslots_; ++q) {
+      const ContactHist& h = whist_[i * nslots_ + q];
+      if (!h.touching) continue;
+      const int wt = (scene_.mill.enabled && q < (scene_.effects.lifters ? 5 : 3)) ? 0
+                     : (scene_.mill.enabled ? 1 + q - (scene_.effects.lifters ? 5 : 3) : q);
+      const PairParams& p = wp_[spc_[i] * n_wall_types_ + wt];
+      if (p.log_type < 0) continue;
+      const LogHist& l = wlog_[i * nslots_ + q];
+      emit(0, {l.t_start, t_, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak, id_[i], -1 - q,
+               static_cast<std::int16_t>(spc_[i]), -1, static_cast<std::int16_t>(p.log_type)});
+    }
+}
+
+std::size_t Simulation::touching_contacts() const {
+  std::size_t n = 0;
+  for (const auto& h : hist_) n += h.touching ? 1 : 0;
+  for (const auto& h : whist_) n += h.touching ? 1 : 0;
+  return n;
+}
+
+std::size_t Simulation::touching_of(int id) const {
+  std::size_t n = 0;
+  if (row_.size() == pos_.size() + 1)
+    for (std::size_t i = 0; i < pos_.size(); ++i)
+      for (int k = row_[i]; k < row_[i + 1]; ++k)
+        if (hist_[k].touching && (id_[i] == id || id_[nbr_[k]] == id)) ++n;
+  for (std::size_t i = 0; i < pos_.size(); ++i)
+    if (id_[i] == id)
+      for (int q = 0; q < nslots_; ++q) n += whist_[i * nslots_ + q].touching ? 1 : 0;
+  return n;
+}
+
+MechanicalEnergy Simulation::mechanical_energy() const {
+  MechanicalEnergy e;
+  const Vec3 g = scene_.effects.gravity ? scene_.gravity : Vec3{};
+  for (std::size_t i = 0; i < pos_.size(); ++i) {
+    e.kinetic += 0.5 * mass_[i] * dot(vel_[i], vel_[i]) + 0.5 * inertia_[i] * dot(omg_[i], omg_[i]);
+    e.potential -= mass_[i] * dot(g, pos_[i]);
+  }
+  for (const auto& h : hist_)
+    if (h.touching) e.elastic += h.un + h.ut_prev;
+  for (const auto& h : whist_)
+    if (h.touching) e.elastic += h.un + h.ut_prev;
+  return e;
+}
+
+// Kernel table: one instantiation per effect combination, chosen once per step() call.
+namespace {
+template <std::size_t I>
+using FlagsOf = Flags<(I & 1) != 0, (I & 2) != 0, (I & 4) != 0, (I & 8) != 0>;
+}
+
+void Simulation::step(std::int64_t n) {
+  const auto& e = scene_.effects;
+  const bool log = e.impact_log || scene_.log_all_contacts;
+  const int idx = (e.tangential ? 1 : 0) | (e.rolling ? 2 : 0) | (log ? 4 : 0) |
+                  (scene_.attraction == Attraction::Clip ? 8 : 0);
+  switch (idx) {
+#define MILLSIM_K(I) case I: run_steps<FlagsOf<I>>(n); break;
+    MILLSIM_K(0) MILLSIM_K(1) MILLSIM_K(2) MILLSIM_K(3) MILLSIM_K(4) MILLSIM_K(5) MILLSIM_K(6)
+    MILLSIM_K(7) MILLSIM_K(8) MILLSIM_K(9) MILLSIM_K(10) MILLSIM_K(11) MILLSIM_K(12)
+    MILLSIM_K(13) MILLSIM_K(14) MILLSIM_K(15)
+#undef MILLSIM_K
+    default: break;
+  }
+}
+
+}  // namespace millsim::dem

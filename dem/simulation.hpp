@@ -1,0 +1,186 @@
+#pragma once
+// The DEM engine: particles (structure of arrays), analytic walls (rotating drum with end
+// caps and lifters, planes), cell grid + Verlet list with skin, velocity Verlet, contact
+// history aligned with the neighbour list, impact log, energy ledger.
+//
+// One kernel instantiation (dem/contact.hpp Flags<>) is chosen per step() call from the
+// scene's effects; inside, no virtual call, no map lookup, no allocation per contact.
+// Threads: OpenMP over rows of the half neighbour list with per-thread force buffers, reduced
+// in a fixed order, so the same thread count gives the same run.
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "dem/contact.hpp"
+#include "dem/scene.hpp"
+#include "dem/spectrum.hpp"
+#include "dem/vec3.hpp"
+
+namespace millsim::dem {
+
+// One logged contact, first overlap to separation.
+struct ContactEvent {
+  double t_start = 0, t_end = 0;
+  double ed_n = 0, ed_t = 0, e_coll = 0, f_peak = 0, d_peak = 0;
+  std::int32_t id_a = 0;   // particle id of body a
+  std::int32_t id_b = 0;   // particle id of body b, or -1 - wall slot for a wall
+  std::int16_t sp_a = 0, sp_b = -1;  // species (-1: wall)
+  std::int16_t type = 0;   // ContactType 0..2, or kLogMediaMedia / kLogMediaVessel
+};
+inline constexpr int kEventColumns = 12;
+// Row layout of raw events: t_start, t_end, type, id_a, id_b, species_a, species_b, ed_n,
+// ed_t, e_coll, f_peak, d_peak.
+void append_event_row(std::vector<double>& rows, const ContactEvent& e);
+
+// Wall slots of a particle: 0 shell, 1 cap z-, 2 cap z+, 3-4 lifters (mill), then planes.
+inline constexpr int kSlotShell = 0, kSlotCapLo = 1, kSlotCapHi = 2, kSlotLifter = 3;
+
+struct EnergyTotals {
+  double w_wall = 0;        // work done on the particles by the walls
+  double d_normal = 0, d_tangential = 0, d_sliding = 0, d_rolling = 0;
+  double dissipated() const { return d_normal + d_tangential + d_sliding + d_rolling; }
+};
+
+// What the particles hold at one time (kinetic, gravitational potential, elastic in contacts).
+struct MechanicalEnergy {
+  double kinetic = 0, potential = 0, elastic = 0;
+  double total() const { return kinetic + potential + elastic; }
+};
+
+class Simulation {
+ public:
+  explicit Simulation(const Scene& scene, int threads = 0);  // threads 0: omp_get_max_threads
+
+  // Particles. Returns the particle id (ids are 0..n-1 in order of addition).
+  int add_particle(int species, const Vec3& x, const Vec3& v = {}, const Vec3& w = {});
+  // Seeded random non-overlapping insertion of every species' count inside the mill
+  // (largest first). Throws SceneError(key "species[i].count") if they cannot be placed.
+  void insert_in_mill(std::uint64_t seed);
+  // Same in the box [lo, hi] (impact beds).
+  void insert_in_box(int species, std::int64_t count, const Vec3& lo, const Vec3& hi,
+                     std::uint64_t seed);
+
+  void step(std::int64_t n);  // n steps of velocity Verlet
+  double time() const { return t_; }
+  double dt() const { return dt_; }
+  std::int64_t steps_done() const { return steps_; }
+  std::int64_t rebuilds() const { return rebuilds_; }
+
+  // Mill rotation: off until start_rotation(t0); then linear ramp over mill.ramp_time.
+  void start_rotation(double t0);
+  double drum_speed(double t) const;
+  double drum_angle() const { return phi_; }
+
+  // Impact logging. collect_all: keep every event (impact engine). Sampling: bin events of
+  // contacts that start at or after t0 into spec, window w = (t_end - t0) / window_len.
+  void set_collect_all(bool on) { collect_all_ = on; }
+  void begin_sampling(Spectrum* spec, double t0, double window_len, bool raw);
+  void end_sampling();
+  // Emit events for contacts still open (end of sampling), as if they ended now.
+  void flush_open_contacts();
+  const std::vector<ContactEvent>& events() const { return events_; }
+  void clear_events() { events_.clear(); }
+  const std::vector<double>& raw_event_rows() const { return raw_rows_; }
+  std::int64_t logged_contacts() const { return logged_; }
+  std::int64_t dropped_early_contacts() const { return dropped_early_; }
+
+  // Energy ledger (totals since construction) and the current mechanical energy.
+  const EnergyTotals& energy() const { return energy_; }
+  MechanicalEnergy mechanical_energy() const;
+  double torque_integral() const { return torque_int_; }  // ∫ motor torque dt, N m s
+
+  // Particle state by index (order changes at each rebuild; use ids to follow one).
+  std::size_t size() const { return pos_.size(); }
+  const std::vector<Vec3>& positions() const { return pos_; }
+  const std::vector<Vec3>& velocities() const { return vel_; }
+  const std::vector<Vec3>& angular_velocities() const { return omg_; }
+  const std::vector<double>& radii() const { return rad_; }
+  const std::vector<std::int32_t>& species() const { return spc_; }
+  const std::vector<std::int32_t>& ids() const { return id_; }
+  std::size_t index_of(int id) const;
+  Vec3& velocity_of(int id) { return vel_[index_of(id)]; }
+  Vec3& angular_velocity_of(int id) { return omg_[index_of(id)]; }
+  Vec3 position_of(int id) const { return pos_[index_of(id)]; }
+  double mean_speed() const;
+  // Number of contacts now touching (pairs and walls).
+  std::size_t touching_contacts() const;
+  // Number of touching contacts of the particle with this id.
+  std::size_t touching_of(int id) const;
+  // Largest distance (m) a particle centre has been outside the vessel (mill), 0 if none.
+  double max_excursion() const { return max_excursion_; }
+  double mass_of_species(int s) const { return spmass_[s]; }
+  int threads() const { return nthreads_; }
+  const Scene& scene() const { return scene_; }
+  // Feed class of species s (-1: media).
+  int feed_class(int s) const { return feed_class_[s]; }
+  int n_feed_classes() const { return n_classes_; }
+  // Fill a spectrum's class tables (size, mass, count) for this scene.
+  void init_spectrum(Spectrum& spec, int windows) const;
+
+ private:
+  template <class F> void run_steps(std::int64_t n);
+  template <class F> void compute_forces(bool kick);
+  template <class F> void pair_forces(int tid);
+  template <class F> void wall_forces(std::size_t i, int tid);
+  void rebuild();
+  void process_events();
+  void emit(int tid, const ContactEvent& e);
+  void bin_event(const ContactEvent& e);
+  void invalidate() { forces_valid_ = false; list_valid_ = false; }
+  bool fits(const Vec3& x, double r) const;
+
+  Scene scene_;
+  double dt_ = 0, t_ = 0, skin_ = 0;
+  std::int64_t steps_ = 0, rebuilds_ = 0;
+  int nthreads_ = 1;
+  int ns_ = 0;              // species
+  int n_wall_types_ = 0;    // mill (1) + planes
+  int nslots_ = 0;          // wall slots per particle
+  std::vector<PairParams> pp_;   // [sa * ns + sb]
+  std::vector<PairParams> wp_;   // [s * n_wall_types + w]
+  std::vector<double> spmass_, spinertia_;
+  std::vector<int> feed_class_;
+  int n_classes_ = 0;
+
+  // Particles (SoA).
+  std::vector<Vec3> pos_, vel_, omg_, frc_, trq_, xref_;
+  std::vector<double> rad_, invm_, invi_, mass_, inertia_, roll_;
+  std::vector<std::int32_t> spc_, id_;
+  std::vector<ContactHist> whist_;   // [i * nslots + slot]
+  std::vector<LogHist> wlog_;
+
+  // Neighbour list (half, CSR) with aligned history.
+  std::vector<std::int32_t> row_, nbr_;
+  std::vector<ContactHist> hist_;
+  std::vector<LogHist> lhist_;
+  std::vector<int> row_split_;      // thread t: rows [row_split_[t], row_split_[t+1])
+  std::vector<int> part_split_;     // thread t: particles for per-particle loops
+  // Per-thread buffers (thread 0 writes the main arrays).
+  std::vector<std::vector<Vec3>> fbuf_, tbuf_;
+  std::vector<std::vector<double>> rbuf_;
+  std::vector<EnergyAcc> acc_;
+  std::vector<std::vector<ContactEvent>> tev_;
+  std::vector<double> tdisp_, texc_, troll_;
+  // Rebuild scratch (kept, no allocation per step).
+  std::vector<std::int32_t> cell_of_, cell_start_, order_, carried_start_;
+  struct Carried { std::int32_t id_a, id_b; ContactHist h; LogHist l; };
+  std::vector<Carried> carried_;
+  std::vector<Vec3> scratch_v_;
+
+  bool forces_valid_ = false, list_valid_ = false;
+  bool rotating_ = false;
+  double t_rot0_ = 0, phi_ = 0;
+  EnergyTotals energy_;
+  double torque_int_ = 0, max_excursion_ = 0;
+
+  // Logging.
+  bool collect_all_ = false, sampling_ = false, raw_ = false;
+  Spectrum* spec_ = nullptr;
+  double t_sample0_ = 0, window_len_ = 1;
+  std::vector<ContactEvent> events_;
+  std::vector<double> raw_rows_;
+  std::int64_t logged_ = 0, dropped_early_ = 0;
+  bool compliance_ = false;
+};
+
+}  // namespace millsim::dem
