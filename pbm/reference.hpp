@@ -20,6 +20,7 @@
 #include <Eigen/Dense>
 #include <vector>
 
+#include "pbm/error.hpp"
 #include "pbm/model.hpp"
 
 namespace millsim::pbm {
