@@ -123,6 +123,22 @@ std::string canonical(std::string_view key) {
   return s;
 }
 
+// Case files must be ASCII (a leading UTF-8 byte-order mark is allowed; strings can carry any
+// character as a \uXXXX escape). Reason: toml++ 3.3 reaches __builtin_unreachable (undefined
+// behaviour) in is_non_ascii_horizontal_whitespace() for several ranges of non-ASCII code
+// points (U+00A1-U+0499 among them) wherever its lexer tests for whitespace — found by
+// bench/fuzz/run, in places that a pre-scan of strings and comments cannot predict reliably.
+// Returns the 1-based line of the first non-ASCII byte, or 0.
+std::size_t first_non_ascii_line(const std::string& t) {
+  std::size_t line = 1;
+  const std::size_t start = t.rfind("\xEF\xBB\xBF", 0) == 0 ? 3 : 0;
+  for (std::size_t i = start; i < t.size(); ++i) {
+    if (t[i] == '\n') ++line;
+    if (static_cast<unsigned char>(t[i]) >= 0x80) return line;
+  }
+  return 0;
+}
+
 }  // namespace
 
 bool Range::contains(double v) const {
@@ -182,6 +198,9 @@ Case Case::from_string(const std::string& text, const std::string& name,
     throw CaseError(name + ": case file is empty");
   if (text.find('\0') != std::string::npos)
     throw CaseError(name + ": not a text file (contains NUL bytes)");
+  if (const std::size_t bad = first_non_ascii_line(text))
+    throw CaseError(name + ":" + std::to_string(bad) +
+                    ": non-ASCII character: case files must be ASCII (write other characters in strings as \\uXXXX escapes)");
   try {
     *c.table_ = toml::parse(text, name);
   } catch (const toml::parse_error& e) {
@@ -206,7 +225,10 @@ void Case::apply_override(const std::string& ov) {
   trim(value);
   toml::table parsed;
   try {
-    parsed = toml::parse("v = " + value);
+    const std::string as_toml = "v = " + value;
+    if (first_non_ascii_line(as_toml))
+      throw CaseError(path_ + ": --set '" + ov + "': non-ASCII character (write it as a \\uXXXX escape in a quoted string)");
+    parsed = toml::parse(as_toml);
   } catch (const toml::parse_error&) {
     // A bare word: take it as a string.
     std::string esc;

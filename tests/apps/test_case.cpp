@@ -104,3 +104,23 @@ TEST(Case, MatrixRowsMustMatch) {
   auto c = Case::from_string("m = [[1.0, 2.0], [3.0]]\n", "t.toml");
   EXPECT_NE(error_of([&] { c.get_matrix("m"); }).find("'m[1]'"), std::string::npos);
 }
+
+// Found by bench/fuzz/run: toml++ 3.3 asserts on this input in debug builds; in the build
+// we ship it must be a clean syntax error with the line and column.
+TEST(Case, BacktickKeyFromFuzzer) {
+  const auto msg = error_of([] { Case::from_string("a = 1\n[`bm]\nrtol = 1\n", "f.toml"); });
+  EXPECT_NE(msg.find("f.toml:2:2: TOML syntax error"), std::string::npos) << msg;
+}
+
+// Found by bench/fuzz/run: toml++ 3.3 has undefined behaviour for some non-ASCII characters
+// wherever its lexer tests for whitespace; case files must therefore be ASCII.
+TEST(Case, NonAsciiIsRejectedFromFuzzer) {
+  for (const char* t : {"a \xEF\xBB\xBD\n#sp", "ap=9II'I9m\xC6\x9Dm\n", "\"\"\"a = 1\\\n =\"1\\\n\xEF\xBB\xB9H",
+                        "name = \"Glas \xC3\xA4\"\n"}) {
+    const auto msg = error_of([&] { Case::from_string(t, "f.toml"); });
+    EXPECT_NE(msg.find(": non-ASCII character"), std::string::npos) << msg;
+  }
+  // A leading byte-order mark is fine, and \u escapes carry any character.
+  auto c = Case::from_string("\xEF\xBB\xBFname = \"Glas \\u00e4\"\n", "u.toml");
+  EXPECT_EQ(c.get_string("name"), "Glas \xC3\xA4");
+}
