@@ -2,3 +2,13 @@ add_executable(test_io test_case.cpp test_h5.cpp)
 millsim_target_defaults(test_io)
 target_link_libraries(test_io PRIVATE millsim_io GTest::gtest_main)
 gtest_discover_tests(test_io PROPERTIES LABELS "apps")
+
+# The bad-input corpus runs the real millsim program on every file of bad_cases/.
+add_executable(test_bad_input test_bad_input.cpp)
+millsim_target_defaults(test_bad_input)
+target_link_libraries(test_bad_input PRIVATE GTest::gtest_main)
+target_compile_definitions(test_bad_input PRIVATE
+  MILLSIM_EXE="$<TARGET_FILE:millsim>"
+  MILLSIM_BAD_CASES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/bad_cases")
+add_dependencies(test_bad_input millsim)
+gtest_discover_tests(test_bad_input PROPERTIES LABELS "apps")
