@@ -11,3 +11,13 @@ if(TARGET millsim_pbm)
   target_link_libraries(test_coupling PRIVATE millsim_pbm)
 endif()
 gtest_discover_tests(test_coupling PROPERTIES LABELS "coupling")
+
+# The coupling commands through the millsim program (subprocesses), when the apps exist.
+if(TARGET millsim AND TARGET millsim_io)
+  add_executable(test_coupling_apps test_coupling_apps.cpp)
+  millsim_target_defaults(test_coupling_apps)
+  target_link_libraries(test_coupling_apps PRIVATE millsim_coupling millsim_io GTest::gtest_main)
+  target_compile_definitions(test_coupling_apps PRIVATE MILLSIM_EXE="$<TARGET_FILE:millsim>")
+  add_dependencies(test_coupling_apps millsim)
+  gtest_discover_tests(test_coupling_apps PROPERTIES LABELS "coupling")
+endif()
