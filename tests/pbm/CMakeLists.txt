@@ -5,3 +5,11 @@ add_executable(test_pbm
 millsim_target_defaults(test_pbm)
 target_link_libraries(test_pbm PRIVATE millsim_pbm GTest::gtest_main)
 gtest_discover_tests(test_pbm PROPERTIES LABELS "pbm")
+
+# The [pbm] case reader of the apps layer (header-only apps/pbm_case.hpp) needs millsim_io.
+if(TARGET millsim_io)
+  add_executable(test_pbm_case test_pbm_case.cpp)
+  millsim_target_defaults(test_pbm_case)
+  target_link_libraries(test_pbm_case PRIVATE millsim_pbm millsim_io GTest::gtest_main)
+  gtest_discover_tests(test_pbm_case PROPERTIES LABELS "pbm")
+endif()
