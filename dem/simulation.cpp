@@ -148,6 +148,7 @@ int Simulation::add_particle(int s, const Vec3& x, const Vec3& v, const Vec3& w)
   spc_.push_back(s);
   id_.push_back(id);
   whist_.resize(whist_.size() + nslots_);
+  wmask_.push_back(0);
   wlog_.resize(wlog_.size() + nslots_);
   invalidate();
   return id;
@@ -286,16 +287,25 @@ void rsa_insert(Simulation& sim, const Scene& sc, std::vector<std::pair<int, std
     return true;
   };
   const int max_tries = 20000;
+  if (solid > 0.55 * region_volume) {
+    // Name the species that takes the most volume.
+    int worst = todo.empty() ? 0 : todo[0].first;
+    double wv = -1;
+    for (const auto& [s, c] : todo) {
+      const double r = sc.species[s].radius;
+      const double v = static_cast<double>(c) * r * r * r;
+      if (v > wv) { wv = v; worst = s; }
+    }
+    std::ostringstream key, os;
+    key << "species[" << worst << "].count";
+    os << "the particles cannot fit: their solid volume is " << solid / region_volume
+       << " of the vessel volume (random insertion needs well below 0.55); reduce the counts";
+    throw SceneError(key.str(), os.str());
+  }
   for (const auto& [s, count] : todo) {
     const double r = sc.species[s].radius;
     std::ostringstream key;
     key << "species[" << s << "].count";
-    if (solid > 0.55 * region_volume) {
-      std::ostringstream os;
-      os << "the particles cannot fit: their solid volume is " << solid / region_volume
-         << " of the vessel volume (random insertion needs well below 0.55); reduce the counts";
-      throw SceneError(key.str(), os.str());
-    }
     for (std::int64_t c = 0; c < count; ++c) {
       bool placed = false;
       for (int tries = 0; tries < max_tries; ++tries) {
@@ -365,7 +375,7 @@ void Simulation::rebuild() {
   if (list_valid_ || !hist_.empty()) {
     for (std::size_t i = 0; i + 1 < row_.size(); ++i)
       for (int k = row_[i]; k < row_[i + 1]; ++k)
-        if (hist_[k].touching)
+        if (tflag_[k])
           carried_.push_back({id_[i], id_[nbr_[k]], hist_[k], logging ? lhist_[k] : LogHist{}});
   }
   if (N == 0) {
@@ -432,6 +442,8 @@ void Simulation::rebuild() {
     permute(id_, order_, 1, ti);
     permute(cell_of_, order_, 1, ti);
     if (nslots_ > 0) {
+      std::vector<std::uint32_t> tm;
+      permute(wmask_, order_, 1, tm);
       std::vector<ContactHist> th;
       permute(whist_, order_, nslots_, th);
       std::vector<LogHist> tl;
@@ -488,8 +500,9 @@ void Simulation::rebuild() {
   row_[N] = static_cast<std::int32_t>(nbr_.size());
   const std::size_t M = nbr_.size();
   // 5. Carry the history of contacts in progress to their new slots.
-  hist_.assign(M, ContactHist{});
-  if (logging) lhist_.assign(M, LogHist{});
+  hist_.resize(M);
+  tflag_.assign(M, 0);
+  if (logging) lhist_.resize(M);
   if (!carried_.empty()) {
     std::vector<std::int32_t>& cs = carried_start_;
     cs.assign(N + 1, 0);
@@ -516,6 +529,7 @@ void Simulation::rebuild() {
             hh.f_prev = -hh.f_prev;
           }
           hist_[k] = hh;
+          tflag_[k] = 1;
           if (logging) lhist_[k] = c.l;
           break;
         }
@@ -558,6 +572,7 @@ void Simulation::pair_forces(int tid) {
   const std::int32_t* sp = spc_.data();
   const std::int32_t* nb = nbr_.data();
   ContactHist* hist = hist_.data();
+  std::uint8_t* tf = tflag_.data();
   LogHist* lhist = F::log ? lhist_.data() : nullptr;
   const double dt = dt_, t = t_;
   const int r0 = row_split_[tid], r1 = row_split_[tid + 1];
@@ -574,9 +589,10 @@ void Simulation::pair_forces(int tid) {
       const double r2 = dot(d, d);
       const double rj = rad[j];
       const double sr = ri + rj;
-      ContactHist& h = hist[k];
       if (r2 >= sr * sr) {
-        if (h.touching) {
+        if (tf[k]) {
+          ContactHist& h = hist[k];
+          tf[k] = 0;
           const double dist = std::sqrt(r2);
           const Vec3 n = d * (1.0 / dist);
           const Vec3 vrel = (vi - v[j]) - cross(ri * wi + rj * w[j], n);
@@ -599,6 +615,9 @@ void Simulation::pair_forces(int tid) {
       const double delta = sr - dist;
       const Vec3 vrel = (vi - v[j]) - cross(ri * wi + rj * w[j], n);
       const PairParams& p = ppi[sp[j]];
+      ContactHist& h = hist[k];
+      if (!tf[k]) h.touching = 0;  // new contact (the slot may hold stale data)
+      tf[k] = 1;
       const ContactOut o = eval_contact<F>(p, n, delta, vrel, dt, t, h,
                                            F::log ? &lhist[k] : nullptr, acc);
       fi += o.force;
@@ -628,12 +647,13 @@ void Simulation::wall_forces(std::size_t i, int tid) {
   EnergyAcc& acc = acc_[tid];
   ContactHist* wh = &whist_[i * nslots_];
   LogHist* wl = F::log ? &wlog_[i * nslots_] : nullptr;
+  std::uint32_t mask = wmask_[i];  // bit q: wall slot q touching (avoids loading wh)
   Vec3 f{}, tq{};
   double roll = 0;
-  const double om = drum_speed(t_);
+  const double om = om_;
   // One wall contact (or its end); b is the wall, n from the wall to the particle.
   auto contact = [&](int slot, int wtype, const Vec3& n, double delta, const Vec3& rc,
-                     const Vec3& vw, bool drum) {
+                     const Vec3& vw, bool drum) __attribute__((always_inline)) {
     ContactHist& h = wh[slot];
     const Vec3 vrel = v - r * cross(w, n) - vw;
     const PairParams& p = wp_[s * n_wall_types_ + wtype];
@@ -641,6 +661,7 @@ void Simulation::wall_forces(std::size_t i, int tid) {
       if (h.touching) {
         acc.w_wall += 0.5 * dot(h.f_prev, vw) * dt_;
         end_contact<F>(n, vrel, dt_, h, F::log ? &wl[slot] : nullptr, acc);
+        mask &= ~(1u << slot);
         if constexpr (F::log) {
           if (p.log_type >= 0) {
             const LogHist& l = wl[slot];
@@ -656,6 +677,7 @@ void Simulation::wall_forces(std::size_t i, int tid) {
                                          F::log ? &wl[slot] : nullptr, acc);
     acc.w_wall += 0.5 * dot(h.f_prev + o.force, vw) * dt_;  // trapezoid, contact.hpp
     h.f_prev = o.force;
+    mask |= 1u << slot;
     if (drum) acc.torque += cross(rc, o.force).z;
     f += o.force;
     if constexpr (F::tangential) tq -= r * cross(n, o.ft);
@@ -667,7 +689,7 @@ void Simulation::wall_forces(std::size_t i, int tid) {
     const double R = m.radius, hl = 0.5 * m.length;
     const double rxy2 = x.x * x.x + x.y * x.y;
     // Shell (inner cylinder surface, treated locally as a plane: R* = R of the particle).
-    if (rxy2 > (R - r) * (R - r) || wh[kSlotShell].touching) {
+    if (rxy2 > (R - r) * (R - r) || (mask & (1u << kSlotShell))) {
       const double rxy = std::sqrt(rxy2);
       const double inv = rxy > 0 ? 1.0 / rxy : 0.0;
       const Vec3 n{-x.x * inv, -x.y * inv, 0.0};
@@ -678,9 +700,9 @@ void Simulation::wall_forces(std::size_t i, int tid) {
     }
     // End caps z = -L/2 and z = +L/2, rotating with the drum.
     const Vec3 vcap{-om * x.y, om * x.x, 0.0};
-    if (x.z - r < -hl || wh[kSlotCapLo].touching)
+    if (x.z - r < -hl || (mask & (1u << kSlotCapLo)))
       contact(kSlotCapLo, 0, Vec3{0, 0, 1}, -hl - (x.z - r), Vec3{x.x, x.y, -hl}, vcap, true);
-    if (x.z + r > hl || wh[kSlotCapHi].touching)
+    if (x.z + r > hl || (mask & (1u << kSlotCapHi)))
       contact(kSlotCapHi, 0, Vec3{0, 0, -1}, x.z + r - hl, Vec3{x.x, x.y, hl}, vcap, true);
     const double ez = std::fabs(x.z) - hl;
     if (ez > texc_[tid]) texc_[tid] = ez;
@@ -706,7 +728,7 @@ void Simulation::wall_forces(std::size_t i, int tid) {
         }
         rc = cu * er + cv * et + Vec3{0, 0, x.z};
       };
-      if (rxy2 > (R - L.height - r) * (R - L.height - r)) {
+      if (rxy2 > (R - L.height - r) * (R - L.height - r) || (mask & (3u << kSlotLifter))) {
         for (int k = 0; k < L.count; ++k) {
           Vec3 n, rc;
           double delta;
@@ -725,7 +747,7 @@ void Simulation::wall_forces(std::size_t i, int tid) {
         }
       }
       for (int q = 0; q < 2; ++q)
-        if (!used[q] && wh[kSlotLifter + q].touching) {
+        if (!used[q] && (mask & (1u << (kSlotLifter + q)))) {
           Vec3 n, rc;
           double delta;
           geom(wh[kSlotLifter + q].key, n, delta, rc);
@@ -739,9 +761,10 @@ void Simulation::wall_forces(std::size_t i, int tid) {
     const Plane& pl = scene_.planes[p];
     const double dist = dot(x - pl.point, pl.normal);
     const int slot = base + static_cast<int>(p);
-    if (dist < r || wh[slot].touching)
+    if (dist < r || (mask & (1u << slot)))
       contact(slot, wt0 + static_cast<int>(p), pl.normal, r - dist, x - dist * pl.normal, pl.velocity, false);
   }
+  wmask_[i] = mask;
   frc_[i] += f;
   if constexpr (F::tangential) trq_[i] += tq;
   if constexpr (F::rolling) roll_[i] += roll;
@@ -752,6 +775,7 @@ void Simulation::compute_forces(bool kick) {
   const std::size_t N = pos_.size();
   const Vec3 g = scene_.effects.gravity ? scene_.gravity : Vec3{};
   const double hdt = 0.5 * dt_;
+  om_ = drum_speed(t_);
   for (int q = 0; q < nthreads_; ++q) troll_[q] = 0;
 #pragma omp parallel num_threads(nthreads_)
   {
@@ -907,7 +931,7 @@ void Simulation::flush_open_contacts() {
   if (!logging || !list_valid_) return;
   for (std::size_t i = 0; i + 1 < row_.size(); ++i)
     for (int k = row_[i]; k < row_[i + 1]; ++k) {
-      if (!hist_[k].touching) continue;
+      if (!tflag_[k]) continue;
       const int j = nbr_[k];
       const PairParams& p = pp_[spc_[i] * ns_ + spc_[j]];
       if (p.log_type < 0) continue;
@@ -932,7 +956,7 @@ void Simulation::flush_open_contacts() {
 
 std::size_t Simulation::touching_contacts() const {
   std::size_t n = 0;
-  for (const auto& h : hist_) n += h.touching ? 1 : 0;
+  for (const auto f : tflag_) n += f;
   for (const auto& h : whist_) n += h.touching ? 1 : 0;
   return n;
 }
@@ -942,7 +966,7 @@ std::size_t Simulation::touching_of(int id) const {
   if (row_.size() == pos_.size() + 1)
     for (std::size_t i = 0; i < pos_.size(); ++i)
       for (int k = row_[i]; k < row_[i + 1]; ++k)
-        if (hist_[k].touching && (id_[i] == id || id_[nbr_[k]] == id)) ++n;
+        if (tflag_[k] && (id_[i] == id || id_[nbr_[k]] == id)) ++n;
   for (std::size_t i = 0; i < pos_.size(); ++i)
     if (id_[i] == id)
       for (int q = 0; q < nslots_; ++q) n += whist_[i * nslots_ + q].touching ? 1 : 0;
@@ -956,8 +980,8 @@ MechanicalEnergy Simulation::mechanical_energy() const {
     e.kinetic += 0.5 * mass_[i] * dot(vel_[i], vel_[i]) + 0.5 * inertia_[i] * dot(omg_[i], omg_[i]);
     e.potential -= mass_[i] * dot(g, pos_[i]);
   }
-  for (const auto& h : hist_)
-    if (h.touching) e.elastic += h.un + h.ut_prev;
+  for (std::size_t k = 0; k < hist_.size(); ++k)
+    if (tflag_[k]) e.elastic += hist_[k].un + hist_[k].ut_prev;
   for (const auto& h : whist_)
     if (h.touching) e.elastic += h.un + h.ut_prev;
   return e;

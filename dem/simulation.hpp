@@ -148,10 +148,13 @@ class Simulation {
   std::vector<std::int32_t> spc_, id_;
   std::vector<ContactHist> whist_;   // [i * nslots + slot]
   std::vector<LogHist> wlog_;
+  std::vector<std::uint32_t> wmask_;  // touching wall slots of each particle (bits)
+  double om_ = 0;                     // drum speed at the current force evaluation
 
   // Neighbour list (half, CSR) with aligned history.
   std::vector<std::int32_t> row_, nbr_;
-  std::vector<ContactHist> hist_;
+  std::vector<ContactHist> hist_;   // valid where tflag_ is set
+  std::vector<std::uint8_t> tflag_;  // 1: touching (compact, read for every entry)
   std::vector<LogHist> lhist_;
   std::vector<int> row_split_;      // thread t: rows [row_split_[t], row_split_[t+1])
   std::vector<int> part_split_;     // thread t: particles for per-particle loops

@@ -1,0 +1,138 @@
+// Mill scenes (issue 3, "must show" 7-8): containment, energy ledger, determinism, bad scenes.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "dem/run.hpp"
+#include "tests/dem/dem_test_util.hpp"
+
+using namespace millsim::dem;
+using namespace millsim::dem::test;
+
+namespace {
+const RunResult& quick_run() {
+  static const RunResult r = run_mill(quick_drum_scene(), {}, 1);
+  return r;
+}
+}  // namespace
+
+// 7a. No particle centre ever leaves the vessel.
+TEST(QuickDrum, ParticlesStayInside) {
+  const RunResult& r = quick_run();
+  EXPECT_EQ(r.n_particles, 154);
+  EXPECT_EQ(r.max_excursion, 0.0);
+}
+
+// 7b. Energy ledger over the sampled time: wall work = dissipation + change of mechanical
+// energy, within 1 %.
+TEST(QuickDrum, LedgerCloses) {
+  const RunResult& r = quick_run();
+  const Ledger& l = r.ledger;
+  EXPECT_GT(l.w_wall, 0.0);
+  EXPECT_GT(l.d_normal, 0.0);
+  EXPECT_GT(l.d_tangential, 0.0);
+  EXPECT_GT(l.d_sliding, 0.0);
+  EXPECT_GT(l.d_rolling, 0.0);
+  EXPECT_LT(l.relative_residual(), 0.01)
+      << "w_wall " << l.w_wall << " dissipated " << l.dissipated() << " dE " << l.delta_mechanical();
+  // Power draw = mean motor torque x drum speed (two independent accumulations).
+  EXPECT_NEAR(r.power, r.torque * quick_drum_scene().mill.speed, 0.01 * std::fabs(r.power));
+}
+
+// Spectrum bookkeeping: binned impacts = 2 x feed-feed contacts + other feed contacts, and
+// the sum of binned E_d equals the contacts' damping work (whole charging).
+TEST(QuickDrum, SpectrumConsistent) {
+  const RunResult& r = quick_run();
+  const Spectrum& s = r.spectrum;
+  ASSERT_EQ(s.n_classes, 1);
+  EXPECT_EQ(s.class_count[0], 150);
+  for (int t = 0; t < kNumContactTypes; ++t) {
+    double impacts = 0, energy = 0, contacts = 0, ed = 0;
+    for (int w = 0; w < s.n_windows; ++w) {
+      const auto ti = s.type_index(w, EnergyMeasure::Dissipated, 0, static_cast<ContactType>(t));
+      impacts += s.overflow_impacts[ti] + s.underflow_impacts[ti];
+      energy += s.overflow_energy[ti] + s.underflow_energy[ti];
+      for (int l = 0; l < s.bins.n_bins; ++l) {
+        const auto bi = s.bin_index(w, EnergyMeasure::Dissipated, 0, static_cast<ContactType>(t), l);
+        impacts += s.impacts[bi];
+        energy += s.energy[bi];
+      }
+      const auto ci = s.contact_index(w, 0, static_cast<ContactType>(t));
+      contacts += s.contacts[ci];
+      ed += s.ed_normal[ci] + s.ed_tangential[ci];
+    }
+    const double per = t == 0 ? 2.0 : 1.0;  // a feed-feed contact is an impact for both
+    EXPECT_GT(contacts, 0) << t;
+    EXPECT_DOUBLE_EQ(impacts, per * contacts) << t;
+    EXPECT_NEAR(energy, per * ed, 1e-9 * energy + 1e-300) << t;
+  }
+}
+
+// 7c. Same seed (and thread count) -> the same spectrum, bit for bit; 2 threads too.
+TEST(QuickDrum, SameSeedSameSpectrum) {
+  Scene s = quick_drum_scene();
+  s.procedure.settle_max_time = 0.1;
+  s.procedure.spinup_max_time = 0.05;
+  s.procedure.sample_time = 0.05;
+  s.procedure.windows = 1;
+  for (int threads : {1, 2}) {
+    const RunResult a = run_mill(s, {}, threads);
+    const RunResult b = run_mill(s, {}, threads);
+    EXPECT_EQ(a.spectrum.impacts, b.spectrum.impacts) << threads;
+    EXPECT_EQ(a.spectrum.energy, b.spectrum.energy) << threads;
+    EXPECT_EQ(a.ledger.w_wall, b.ledger.w_wall) << threads;
+    double n = 0;
+    for (double v : a.spectrum.impacts) n += v;
+    EXPECT_GT(n, 0);
+  }
+}
+
+// 8. Bad scenes: clear errors naming the field.
+TEST(BadScene, ParticlesCannotFit) {
+  Scene s = quick_drum_scene();
+  s.species[1].count = 20000;
+  try {
+    run_mill(s, {}, 1);
+    FAIL() << "no error";
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.key, "species[1].count");
+    EXPECT_NE(std::string(e.what()).find("cannot fit"), std::string::npos) << e.what();
+  }
+  s.species[1].count = 1400;  // below the volume check, but random insertion jams
+  try {
+    run_mill(s, {}, 1);
+    FAIL() << "no error";
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.key, "species[1].count");
+  }
+}
+
+TEST(BadScene, NegativeRadiusRestitutionDtEffect) {
+  auto key_of = [](const Scene& s) {
+    try {
+      validate(s);
+    } catch (const SceneError& e) {
+      return e.key;
+    }
+    return std::string("none");
+  };
+  Scene s = quick_drum_scene();
+  EXPECT_EQ(key_of(s), "none");
+  s.species[0].radius = -0.001;
+  EXPECT_EQ(key_of(s), "species[0].radius");
+  s = quick_drum_scene();
+  s.set_interaction(0, 1, {1.2, 0.5, 0.01});
+  EXPECT_EQ(key_of(s), "interactions.restitution");
+  s.set_interaction(0, 1, {0.0, 0.5, 0.01});
+  EXPECT_EQ(key_of(s), "interactions.restitution");
+  s = quick_drum_scene();
+  s.dt = 1e-4;  // T_R of a 3 mm glass bead with G = 1e7 Pa is 7.5e-5 s
+  EXPECT_EQ(key_of(s), "dt");
+  EXPECT_THROW(effects_from_names({"gravity", "magnetism"}), SceneError);
+  try {
+    effects_from_names({"gravity", "magnetism"});
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.key, "effects");
+    EXPECT_NE(std::string(e.what()).find("magnetism"), std::string::npos);
+  }
+}
