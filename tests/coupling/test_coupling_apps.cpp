@@ -2,11 +2,15 @@
 // layout of apps/coupling_app.hpp.
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
+#include <thread>
 
 #include "apps/coupling_app.hpp"
 #include "synthetic.hpp"
@@ -25,6 +29,12 @@ int run(const std::string& args) {
   const std::string cmd = std::string(MILLSIM_EXE) + " " + args + " > /dev/null 2>&1";
   const int rc = std::system(cmd.c_str());
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
 }
 void write_run(const fs::path& file, const dem::Spectrum& s) {
   io::H5Writer h(file.string());
@@ -94,5 +104,94 @@ TEST(CouplingApps, FitCommandRecoversKnownConstants) {
   EXPECT_EQ(run("fit --quiet --measured " + (dir / "measured.csv").string() + " --out " +
                 (dir / "fit.h5").string() + " " + (dir / "other.h5").string() + "=A-1 " +
                 (dir / "mill_B-2.h5").string()), 0);
+  fs::remove_all(dir);
+}
+
+// ---- millsim sweep (issue 5, must show 1: 2 x 2 points give 4 results and resume) ----
+namespace {
+// Austin rate of the top class of cases/pbm/austin.toml (x = 4 mm, x_ref = 1 mm, alpha = 1,
+// mu = 3 mm, Lambda = 3), per minute, for a given a.
+double austin_k1(double a) { return a * 4.0 / (1.0 + std::pow(4.0 / 3.0, 3.0)); }
+const std::string kAustin = std::string(MILLSIM_SOURCE_DIR) + "/cases/pbm/austin.toml";
+
+std::string sweep_args(const fs::path& dir, const std::string& extra = "") {
+  return "sweep " + kAustin + " --job pbm --quiet --jobs 2 --vary pbm.rates.a_per_min=0.1,0.2" +
+         " --vary pbm.b.phi=0.3,0.5 --dir " + (dir / "pts").string() + " --out " +
+         (dir / "sweep.h5").string() + " " + extra;
+}
+
+void check_gathered(const fs::path& file) {
+  const io::H5Reader r(file.string());
+  std::vector<std::uint64_t> dims;
+  const auto k = r.read_doubles("/sweep/k_per_min", &dims);
+  ASSERT_EQ(dims.size(), 2u);
+  ASSERT_EQ(dims[0], 4u);
+  const double a[] = {0.1, 0.1, 0.2, 0.2};  // the last --vary varies fastest
+  for (int p = 0; p < 4; ++p) EXPECT_NEAR(k[p * dims[1]], austin_k1(a[p]), 1e-12) << p;
+  const auto d50 = r.read_doubles("/sweep/d50_final");
+  ASSERT_EQ(d50.size(), 4u);
+  // More fines (phi) and faster breakage (a) both give a finer product.
+  EXPECT_LT(d50[1], d50[0]);
+  EXPECT_LT(d50[2], d50[0]);
+  EXPECT_LT(d50[3], d50[2]);
+  for (int p = 0; p < 4; ++p) EXPECT_TRUE(r.has("/points/p000" + std::to_string(p) + "/pbm/mass"));
+}
+}  // namespace
+
+TEST(Sweep, TwoByTwoGivesFourResultsAndResumes) {
+  const auto dir = scratch("sweep");
+  ASSERT_EQ(run(sweep_args(dir)), 0);
+  check_gathered(dir / "sweep.h5");
+  // A direct run of point 3 gives the same PSD as the gathered one.
+  ASSERT_EQ(run("pbm " + kAustin + " --quiet --set pbm.rates.a_per_min=0.2 --set pbm.b.phi=0.5 --out " +
+                (dir / "direct.h5").string()), 0);
+  {
+    const io::H5Reader g((dir / "sweep.h5").string()), d((dir / "direct.h5").string());
+    EXPECT_EQ(g.read_doubles("/points/p0003/pbm/mass"), d.read_doubles("/pbm/mass"));
+  }
+  // Resume: remove one point; a rerun redoes only that one.
+  std::vector<fs::file_time_type> before;
+  for (int p = 0; p < 4; ++p) before.push_back(fs::last_write_time(dir / "pts" / ("p000" + std::to_string(p) + ".h5")));
+  fs::remove(dir / "pts" / "p0002.h5");
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_EQ(run(sweep_args(dir)), 0);
+  for (int p = 0; p < 4; ++p) {
+    const auto t = fs::last_write_time(dir / "pts" / ("p000" + std::to_string(p) + ".h5"));
+    if (p == 2) EXPECT_GT(t, before[p]);
+    else EXPECT_EQ(t, before[p]) << "point " << p << " was redone";
+  }
+  check_gathered(dir / "sweep.h5");
+  // A different grid in the same directory is refused.
+  EXPECT_NE(run("sweep " + kAustin + " --job pbm --quiet --vary pbm.b.phi=0.3 --dir " + (dir / "pts").string() +
+                " --out " + (dir / "other.h5").string()), 0);
+  EXPECT_FALSE(fs::exists(dir / "other.h5"));
+  fs::remove_all(dir);
+}
+
+// Two ranks (as mpirun starts them: rank and size from the environment) split the grid and
+// rank 0 gathers after rank 1 has finished.
+TEST(Sweep, TwoRanksFromEnvironmentSplitAndGather) {
+  const auto dir = scratch("ranks");
+  const std::string e = "MILLSIM_SWEEP_SIZE=2 MILLSIM_SWEEP_TOKEN=t" + std::to_string(::getpid()) + " ";
+  const std::string cmd = "(" + e + "MILLSIM_SWEEP_RANK=1 " + std::string(MILLSIM_EXE) + " " + sweep_args(dir) +
+                          " > /dev/null 2>&1 &) ; " + e + "MILLSIM_SWEEP_RANK=0 " + MILLSIM_EXE + " " +
+                          sweep_args(dir) + " > /dev/null 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  check_gathered(dir / "sweep.h5");
+  const std::string m1 = read_text(dir / "pts" / "rank-1-of-2.done");
+  EXPECT_EQ(m1, "t" + std::to_string(::getpid()) + "\n");
+  fs::remove_all(dir);
+}
+
+// The same through Open MPI's mpirun, when it is installed.
+TEST(Sweep, MpirunTwoRanks) {
+  if (std::system("command -v mpirun > /dev/null 2>&1") != 0) GTEST_SKIP() << "mpirun not installed";
+  const auto dir = scratch("mpirun");
+  const std::string cmd = "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 timeout 120 mpirun "
+                          "--oversubscribe -np 2 " + std::string(MILLSIM_EXE) + " " + sweep_args(dir) +
+                          " > " + (dir / "mpirun.log").string() + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << read_text(dir / "mpirun.log");
+  check_gathered(dir / "sweep.h5");
+  EXPECT_TRUE(fs::exists(dir / "pts" / "rank-1-of-2.done"));
   fs::remove_all(dir);
 }
