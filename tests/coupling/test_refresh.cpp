@@ -5,6 +5,7 @@
 #include <unsupported/Eigen/MatrixFunctions>
 #include <cmath>
 
+#include "coupling/feed.hpp"
 #include "coupling/refresh.hpp"
 #include "synthetic.hpp"
 
@@ -152,4 +153,43 @@ TEST(Refresh, RatesForGridExtrapolateByEq7SizeScaling) {
   EXPECT_EQ(g.k[2], 0.0);  // d = 0.71 mm: E_m,min = 141 J/kg > 100
   s.class_size[0] = 5e-3;  // coarser than the top sieve: refused
   EXPECT_THROW(coupling::rates_for_grid(s, x, {1.0, 0.1}), std::invalid_argument);
+}
+
+// The refresh's DEM scene: feed rebuilt from the PSD, same total feed mass, media kept.
+TEST(Refresh, SceneWithFeedFromPsd) {
+  dem::Scene base;
+  base.materials = {{"glass", 1e7, 0.3, 2150}, {"alumina", 1e7, 0.3, 4000}};
+  base.species = {{"media", 1, dem::Role::Media, 0.015, 17}, {"feed", 0, dem::Role::Feed, 0.0015, 3290}};
+  const double m_feed = 3290 * 2150 * M_PI / 6 * std::pow(3e-3, 3);
+  EXPECT_NEAR(coupling::feed_mass(base), m_feed, 1e-12 * m_feed);
+  std::vector<double> x;
+  for (int i = 0; i < 8; ++i) x.push_back(4e-3 * std::pow(2.0, -0.5 * i));
+  const std::vector<double> m = {0.5, 0.3, 0.1, 0.05, 0.03, 0.02, 0, 0};
+  const auto fs = coupling::scene_with_feed(base, x, m, 1e-3);
+  const auto d = coupling::representative_sizes(x);
+  // Classes with d_i >= 1 mm: 0..3 (d_3 = 1.19 mm; d_4 = sqrt(1e-3 * 0.707e-3) = 0.84 mm is below).
+  double wsim = 0;
+  int nsim = 0;
+  for (int i = 0; i < 8; ++i)
+    if (d[i] >= 1e-3 && m[i] > 0) { wsim += m[i]; ++nsim; }
+  EXPECT_EQ(nsim, 4);
+  ASSERT_EQ(fs.scene.species.size(), 1u + nsim);
+  EXPECT_EQ(fs.scene.species[0].name, "media");
+  EXPECT_EQ(fs.scene.species[0].count, 17);
+  double mass = 0;
+  for (int i = 0; i < 8; ++i) {
+    const double pm = 2150 * M_PI / 6 * d[i] * d[i] * d[i];
+    if (i < nsim) {
+      ASSERT_GE(fs.species_of[i], 1);
+      const auto& sp = fs.scene.species[fs.species_of[i]];
+      EXPECT_EQ(sp.role, dem::Role::Feed);
+      EXPECT_DOUBLE_EQ(sp.radius, 0.5 * d[i]);
+      EXPECT_EQ(sp.count, std::llround(m[i] / wsim * m_feed / pm));
+      mass += sp.count * pm;
+    } else {
+      EXPECT_EQ(fs.species_of[i], -1);
+    }
+  }
+  EXPECT_NEAR(mass, m_feed, 0.01 * m_feed);  // rounding to whole particles
+  EXPECT_NEAR(coupling::feed_mass(fs.scene), mass, 1e-12 * mass);
 }
