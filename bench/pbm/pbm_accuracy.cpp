@@ -1,6 +1,6 @@
 // PBM accuracy and cost study (issue 2 benchmark; reused by issue 6's accuracy study).
 //
-// Problem: the README's default PBM case scaled to N classes: sizes from 4 mm down to
+// Problem: the README's default PBM case (cases/pbm/austin.toml) scaled to N classes: sizes from 4 mm down to
 // 4 mm * 2^-9.5 (N = 20 is the sqrt(2) series), Austin rates (a = 0.5 /min at 1 mm, alpha = 1,
 // mu = 3 mm, Lambda = 3), Austin–Luckie b (phi 0.4, gamma 0.9, beta 3.5), mono-sized feed in
 // class 1, output every minute for 60 min (61 times).
@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "pbm/breakage.hpp"
+#include "pbm/psd.hpp"
 #include "pbm/rates.hpp"
 #include "pbm/reference.hpp"
 #include "pbm/solver.hpp"
@@ -53,7 +54,7 @@ Model make_model(std::size_t n) {
   const double top = 4e-3, bottom = 4e-3 * std::pow(2.0, -9.5);
   const SizeGrid g = make_geometric_grid(top, std::pow(top / bottom, 1.0 / double(n - 1)), n);
   AustinParams p;
-  p.a = 0.5 / 60.0;
+  p.a = 0.1 / 60.0;
   p.alpha = 1.0;
   p.x_ref = 1e-3;
   p.mu = 3e-3;
@@ -112,6 +113,9 @@ int main(int argc, char** argv) {
     const double d_r = (reid_m - ref).cwiseAbs().maxCoeff();
     std::printf("\nN = %zu  (61 output times, 0..60 min)\n", n);
     std::printf("  matrix exponential (double)    %10.3e s   reference\n", t_expm);
+    const Eigen::VectorXd last = ref.row(ref.rows() - 1).transpose();
+    std::printf("  reference d50 at 60 min: %.4f mm, m_1 = %.4e (grid resolution, not solver error)\n",
+                d50(model.grid(), cumulative_passing(last)) * 1e3, last[0]);
     std::printf("  matrix exponential (extended)  %10.3e s   |diff| %.2e\n", t_expml, d_l);
     std::printf("  Reid closed form               %10.3e s   |diff| %.2e   %s\n", t_reid, d_r, reid_note.c_str());
     char buf[512];
