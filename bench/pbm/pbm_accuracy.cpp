@@ -1,7 +1,7 @@
 // PBM accuracy and cost study (issue 2 benchmark; reused by issue 6's accuracy study).
 //
 // Problem: the README's default PBM case (cases/pbm/austin.toml) scaled to N classes: sizes from 4 mm down to
-// 4 mm * 2^-9.5 (N = 20 is the sqrt(2) series), Austin rates (a = 0.5 /min at 1 mm, alpha = 1,
+// 4 mm * 2^-9.5 (N = 20 is the sqrt(2) series), Austin rates (a = 0.1 /min at 1 mm, alpha = 1,
 // mu = 3 mm, Lambda = 3), Austin–Luckie b (phi 0.4, gamma 0.9, beta 3.5), mono-sized feed in
 // class 1, output every minute for 60 min (61 times).
 // For each N in {20, 60, 200} and rtol in {1e-3, ..., 1e-11} (atol = the library default,
