@@ -2,3 +2,14 @@ add_executable(test_dem test_contact.cpp test_mill.cpp)
 millsim_target_defaults(test_dem)
 target_link_libraries(test_dem PRIVATE millsim_dem GTest::gtest_main)
 gtest_discover_tests(test_dem PROPERTIES LABELS "dem")
+
+# Case readers and the millsim program (only in the full tree).
+if(TARGET millsim_io AND TARGET millsim)
+  add_executable(test_dem_case test_dem_case.cpp)
+  millsim_target_defaults(test_dem_case)
+  target_link_libraries(test_dem_case PRIVATE millsim_io GTest::gtest_main)
+  target_compile_definitions(test_dem_case PRIVATE MILLSIM_EXE="$<TARGET_FILE:millsim>"
+                             MILLSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(test_dem_case millsim)
+  gtest_discover_tests(test_dem_case PROPERTIES LABELS "dem")
+endif()
