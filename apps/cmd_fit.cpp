@@ -165,7 +165,7 @@ int cmd_fit(int argc, char** argv) {
     }
     if (cls < 0 || bestd > std::log(1.1))
       throw std::runtime_error(file + ": no feed class within 10 % of the measured feed size " +
-                               app::fmt("%g", row.feed_mm) + " mm of case '" + row.name + "'");
+                               app::ctext::fmt("%g", row.feed_mm) + " mm of case '" + row.name + "'");
     coupling::FitCase fc;
     fc.name = row.name;
     fc.contributions = coupling::class_contributions(s, cls, measure);
@@ -183,27 +183,27 @@ int cmd_fit(int argc, char** argv) {
   t << "Fit of f_Mat and xE_m,min (Eq. 7) to " << cases.size() << " runs; " << energy
     << " energy; residual " << coupling::residual_name(opt.residual)
     << (opt.residual == coupling::Residual::Absolute ? " (1/min)" : "") << "\n";
-  t << app::fmt("  literature start: f_Mat = %.6g kg/(J m), ", r.start.f_mat)
-    << app::fmt("xE_m,min = %.6g J m/kg, ", r.start.xe_min) << app::fmt("SSR = %.6g\n", r.start.ssr);
+  t << app::ctext::fmt("  literature start: f_Mat = %.6g kg/(J m), ", r.start.f_mat)
+    << app::ctext::fmt("xE_m,min = %.6g J m/kg, ", r.start.xe_min) << app::ctext::fmt("SSR = %.6g\n", r.start.ssr);
   for (const auto& m : r.methods)
-    t << "  " << m.method << ": f_Mat = " << app::fmt("%.6g", m.f_mat) << ", xE_m,min = "
-      << app::fmt("%.6g", m.xe_min) << ", SSR = " << app::fmt("%.6g", m.ssr) << " (" << m.evaluations
+    t << "  " << m.method << ": f_Mat = " << app::ctext::fmt("%.6g", m.f_mat) << ", xE_m,min = "
+      << app::ctext::fmt("%.6g", m.xe_min) << ", SSR = " << app::ctext::fmt("%.6g", m.ssr) << " (" << m.evaluations
       << " evaluations, " << m.status << ")\n";
-  t << "best: f_Mat = " << app::fmt("%.6g", r.best.f_mat) << " kg/(J m), xE_m,min = "
-    << app::fmt("%.6g", r.best.xe_min) << " J m/kg, SSR = " << app::fmt("%.6g", r.best.ssr) << "\n\n";
+  t << "best: f_Mat = " << app::ctext::fmt("%.6g", r.best.f_mat) << " kg/(J m), xE_m,min = "
+    << app::ctext::fmt("%.6g", r.best.xe_min) << " J m/kg, SSR = " << app::ctext::fmt("%.6g", r.best.ssr) << "\n\n";
   t << "case        feed_mm  sampled_s  k_meas_1/min  k_pred_1/min  k_start_1/min  residual\n";
   for (std::size_t c = 0; c < cases.size(); ++c) {
     const double ks = r.start.f_mat * cases[c].contributions.g(r.start.xe_min);
-    t << app::pad(names[c], 10) << app::fmt("  %7.3f", feed_mm[c]) << app::fmt("  %9.3g", sampled[c])
-      << app::fmt("  %12.4g", 60 * cases[c].k_measured) << app::fmt("  %12.4g", 60 * r.k_predicted[c])
-      << app::fmt("  %13.4g", 60 * ks) << app::fmt("  %+9.4f", r.residuals[c]) << '\n';
+    t << app::ctext::pad(names[c], 10) << app::ctext::fmt("  %7.3f", feed_mm[c]) << app::ctext::fmt("  %9.3g", sampled[c])
+      << app::ctext::fmt("  %12.4g", 60 * cases[c].k_measured) << app::ctext::fmt("  %12.4g", 60 * r.k_predicted[c])
+      << app::ctext::fmt("  %13.4g", 60 * ks) << app::ctext::fmt("  %+9.4f", r.residuals[c]) << '\n';
   }
   t << "\nSSR near the optimum (rows f_Mat, columns xE_m,min):\n" << std::string(12, ' ');
-  for (double x : r.shape_t) t << app::fmt("  %11.5g", x);
+  for (double x : r.shape_t) t << app::ctext::fmt("  %11.5g", x);
   t << '\n';
   for (std::size_t i = 0; i < r.shape_f.size(); ++i) {
-    t << app::fmt("%12.5g", r.shape_f[i]);
-    for (std::size_t j = 0; j < r.shape_t.size(); ++j) t << app::fmt("  %11.5g", r.ssr_grid[i * r.shape_t.size() + j]);
+    t << app::ctext::fmt("%12.5g", r.shape_f[i]);
+    for (std::size_t j = 0; j < r.shape_t.size(); ++j) t << app::ctext::fmt("  %11.5g", r.ssr_grid[i * r.shape_t.size() + j]);
     t << '\n';
   }
   if (!quiet) std::cout << t.str();

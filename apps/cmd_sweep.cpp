@@ -322,8 +322,8 @@ int cmd_sweep(int argc, char** argv) {
     status.push_back(st);
     table << point_name(p);
     for (const auto& v : vals) table << "  " << v;
-    table << "  " << st << app::fmt("  %.5g", k1) << app::fmt("  %.3g", k1c) << app::fmt("  %.5g", d)
-          << app::fmt("  %.4g", te) << '\n';
+    table << "  " << st << app::ctext::fmt("  %.5g", k1) << app::ctext::fmt("  %.3g", k1c) << app::ctext::fmt("  %.5g", d)
+          << app::ctext::fmt("  %.4g", te) << '\n';
     d50[p] = {d};
     tend[p] = {te};
   }

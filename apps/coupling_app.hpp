@@ -161,6 +161,8 @@ inline void write_rates(io::H5Writer& h, const coupling::RateResult& r, const st
   h.write_string(g + "/constants_source", source);
 }
 
+// Text helpers of the coupling commands (own namespace: other apps files have their own fmt).
+namespace ctext {
 inline std::string fmt(const char* f, double v) {
   char b[64];
   std::snprintf(b, sizeof b, f, v);
@@ -170,9 +172,11 @@ inline std::string fmt(const char* f, double v) {
 inline std::string pad(const std::string& s, std::size_t w) {
   return s.size() >= w ? s : s + std::string(w - s.size(), ' ');
 }
+}  // namespace ctext
 
 // One-screen table: per class k +- CI, and where the energy goes by contact type.
 inline std::string rates_table(const coupling::RateResult& r) {
+  using ctext::fmt;
   std::ostringstream o;
   o << "Eq. 7 breakage rates (" << measure_name(r.options.measure) << " energy; f_Mat = "
     << r.constants.f_mat << " kg/(J m), xE_m,min = " << r.constants.xe_min << " J m/kg; "

@@ -1,0 +1,68 @@
+// millsim k CASE.toml: DEM -> impact-energy spectra -> Eq. 7 breakage rates k_i with
+// batch-means confidence intervals (coupling/rates.hpp), per feed class, with the energy
+// analysis by contact type above and below the threshold. Reads [dem] (docs/case/dem.md) and
+// [coupling] (docs/case/coupling.md); a [pbm] section is ignored (so a `millsim run` case
+// works here). Writes one HDF5 file: /case, /dem/... (as `millsim dem`), /coupling/...
+// (layout: apps/coupling_app.hpp write_rates), and prints a one-screen table.
+#include <cstdio>
+#include <iostream>
+
+#include "apps/cli.hpp"
+#include "apps/command.hpp"
+#include "apps/coupling_app.hpp"
+#include "apps/dem_case.hpp"
+#include "apps/dem_output.hpp"
+#include "coupling/rates.hpp"
+#include "dem/run.hpp"
+
+namespace millsim {
+namespace {
+
+int cmd_k(int argc, char** argv) {
+  namespace po = boost::program_options;
+  cli::CommonOptions opt;
+  po::options_description desc("options");
+  po::positional_options_description pos;
+  cli::add_common_options(desc, pos, opt);
+  if (!cli::parse(argc, argv,
+                  "millsim k CASE.toml [--out FILE.h5] [--threads N] [--set KEY=VALUE ...]\n"
+                  "DEM mill scene ([dem]) -> impact-energy spectra -> breakage rates k_i (Eq. 7) with\n"
+                  "confidence intervals ([coupling], docs/case/coupling.md); HDF5 + a table.",
+                  desc, pos, opt))
+    return 0;
+  const io::Case c = cli::load_case(opt);
+  const dem::Scene scene = app::read_dem_scene(c);
+  if (!scene.mill.enabled) c.fail("dem.mill", "millsim k needs a mill scene ([dem.mill])");
+  if (!scene.effects.impact_log) c.fail("dem.effects", "millsim k needs the effect \"impact_log\"");
+  const app::CouplingSettings cs = app::read_coupling(c);
+  c.ignore("pbm");
+  c.ignore("coupling.refresh");
+  c.finish();
+  cli::apply_threads(opt);
+  const std::string out = cli::output_path(opt, ".h5");
+
+  dem::RunHooks hooks;
+  if (cli::progress_enabled(opt))
+    hooks.progress = [](const std::string& s) { std::fprintf(stderr, "millsim k: dem: %s\n", s.c_str()); };
+  dem::RunResult r;
+  try {
+    r = dem::run_mill(scene, hooks, opt.threads);
+  } catch (const dem::SceneError& e) {
+    app::rethrow_scene_error(c, e);
+  }
+  const coupling::RateResult k = coupling::breakage_rates(r.spectrum, cs.constants, cs.options);
+  const std::string table = app::rates_table(k);
+  io::H5Writer h(out);
+  h.write_string("/case", c.text());
+  app::write_dem_result(h, r, scene);
+  app::write_rates(h, k, cs.constants_source);
+  h.write_string("/coupling/table", table);
+  h.commit();
+  if (!opt.quiet) std::printf("millsim k: %s -> %s\n%s", c.path().c_str(), out.c_str(), table.c_str());
+  return 0;
+}
+
+}  // namespace
+}  // namespace millsim
+
+MILLSIM_COMMAND(k, "DEM -> spectra -> breakage rates k_i (Eq. 7) with confidence intervals", millsim::cmd_k);
