@@ -62,6 +62,59 @@ Model make_model(std::size_t n) {
   return Model(g, AustinLuckie({0.4, 0.9, 3.5}).matrix(g), AustinRates(p).rates(g));
 }
 
+// --atol-study: how atol and the non-negativity constraint trade steps against signs and mass,
+// on the two hardest test cases (tests/pbm/test_solver.cpp): rates over 9 decades (N = 20,
+// k = 1e3 .. 1e-6 1/s, mono feed, 60 log-spaced outputs 1e-5 .. 1e7 s) and integration of the
+// default case to 1e6 slowest time constants. rtol = 1e-9; reference: extended-precision
+// matrix exponential (double loses ~2^s eps there, reference.hpp).
+int atol_study() {
+  auto sqrt2 = [](std::size_t n) { return make_geometric_grid(4e-3, std::sqrt(2.0), n); };
+  auto logt = [](double a, double b, int n) {
+    std::vector<double> t{0.0};
+    for (int i = 0; i < n; ++i) t.push_back(a * std::pow(b / a, double(i) / (n - 1)));
+    return t;
+  };
+  const std::size_t n = 20;
+  const SizeGrid g = sqrt2(n);
+  const Eigen::MatrixXd b = AustinLuckie({0.4, 0.9, 3.5}).matrix(g);
+  std::vector<double> kstiff(n, 0.0);
+  for (std::size_t i = 0; i + 1 < n; ++i) kstiff[i] = std::pow(10.0, 3.0 - 9.0 * double(i) / double(n - 2));
+  AustinParams p;
+  p.a = 0.5 / 60.0;
+  p.mu = 3e-3;
+  p.Lambda = 3.0;
+  const Model stiff(g, b, kstiff), deflt(g, b, AustinRates(p).rates(g));
+  double kmin = 1e300;
+  for (Eigen::Index i = 0; i + 1 < deflt.k().size(); ++i) kmin = std::min(kmin, deflt.k()[i]);
+  struct Case {
+    const char* name;
+    const Model* model;
+    std::vector<double> times;
+  };
+  const Case cases[] = {{"9 decades", &stiff, logt(1e-5, 1e7, 60)},
+                        {"to 1e6 tau", &deflt, logt(1e-3 / kmin, 1e6 / kmin, 40)}};
+  std::vector<double> m0(n, 0.0);
+  m0[0] = 1.0;
+  const Eigen::VectorXd m0v = Eigen::Map<const Eigen::VectorXd>(m0.data(), Eigen::Index(n));
+  std::printf("case,atol,nonnegative,steps,max_abs_err,max_mass_err,min_m\n");
+  for (const Case& c : cases) {
+    const Eigen::MatrixXd ref = MatrixExponential(*c.model, Precision::Extended).at(m0v, c.times);
+    for (double atol : {1e-10, 1e-11, 1e-12, 1e-13, 1e-14, 1e-16}) {
+      for (bool nn : {false, true}) {
+        SolverOptions o;
+        o.rtol = 1e-9;
+        o.atol = atol;
+        o.nonnegative = nn;
+        const Trajectory tr = solve(*c.model, m0, c.times, o);
+        std::printf("%s,%.0e,%d,%ld,%.3e,%.3e,%.3e\n", c.name, atol, int(nn), tr.stats.steps,
+                    (tr.mass - ref).cwiseAbs().maxCoeff(), (tr.mass.rowwise().sum().array() - 1.0).abs().maxCoeff(),
+                    tr.mass.minCoeff());
+      }
+    }
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -75,8 +128,10 @@ int main(int argc, char** argv) {
       std::stringstream ss(argv[++i]);
       std::string item;
       while (std::getline(ss, item, ',')) sizes.push_back(std::stoul(item));
+    } else if (!std::strcmp(argv[i], "--atol-study")) {
+      return atol_study();
     } else {
-      std::cerr << "usage: pbm_accuracy [--repeats R (default 5)] [--sizes 20,60,200]\n";
+      std::cerr << "usage: pbm_accuracy [--repeats R (default 5)] [--sizes 20,60,200] | --atol-study\n";
       return 2;
     }
   }
