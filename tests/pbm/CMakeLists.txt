@@ -13,3 +13,15 @@ if(TARGET millsim_io)
   target_link_libraries(test_pbm_case PRIVATE millsim_pbm millsim_io GTest::gtest_main)
   gtest_discover_tests(test_pbm_case PROPERTIES LABELS "pbm")
 endif()
+
+# `millsim pbm` end to end on the shipped cases/pbm/ cases (runs the real program).
+if(TARGET millsim_io AND TARGET millsim)
+  add_executable(test_pbm_command test_pbm_command.cpp)
+  millsim_target_defaults(test_pbm_command)
+  target_link_libraries(test_pbm_command PRIVATE millsim_pbm millsim_io GTest::gtest_main)
+  target_compile_definitions(test_pbm_command PRIVATE
+    MILLSIM_EXE="$<TARGET_FILE:millsim>"
+    MILLSIM_CASES_DIR="${PROJECT_SOURCE_DIR}/cases/pbm")
+  add_dependencies(test_pbm_command millsim)
+  gtest_discover_tests(test_pbm_command PROPERTIES LABELS "pbm")
+endif()
