@@ -29,6 +29,14 @@ FeedScene scene_with_feed(const dem::Scene& base, const std::vector<double>& x,
   const double rho = base.materials.at(feed_material).density;
   FeedScene fs;
   fs.diameter = representative_sizes(x);
+  // A PBM class that holds a feed species of the base scene keeps that species' diameter, so
+  // that a refresh changes the PSD and not the particle size the DEM simulates for it.
+  std::vector<bool> kept(x.size(), false);
+  for (const auto& sp : base.species) {
+    if (sp.role != dem::Role::Feed) continue;
+    const int i = pbm_class_of(x, 2 * sp.radius);
+    if (i >= 0 && !kept[i]) { fs.diameter[i] = 2 * sp.radius; kept[i] = true; }
+  }
   std::vector<double> pm;
   for (double d : fs.diameter) pm.push_back(sphere_mass(rho, d));
   fs.feed = feed_from_psd(m, fs.diameter, pm, feed_mass(base), cutoff);

@@ -16,9 +16,12 @@ gtest_discover_tests(test_coupling PROPERTIES LABELS "coupling")
 if(TARGET millsim AND TARGET millsim_io)
   add_executable(test_coupling_apps test_coupling_apps.cpp)
   millsim_target_defaults(test_coupling_apps)
-  target_link_libraries(test_coupling_apps PRIVATE millsim_coupling millsim_io GTest::gtest_main)
+  target_link_libraries(test_coupling_apps PRIVATE millsim_coupling millsim_io Eigen3::Eigen GTest::gtest_main)
   target_compile_definitions(test_coupling_apps PRIVATE MILLSIM_EXE="$<TARGET_FILE:millsim>"
                              MILLSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(test_coupling_apps millsim)
-  gtest_discover_tests(test_coupling_apps PROPERTIES LABELS "coupling")
+  # Tests named CouplingLong.* run the DEM (tens of seconds): label "long", out of the default run.
+  gtest_discover_tests(test_coupling_apps TEST_FILTER "-CouplingLong.*" PROPERTIES LABELS "coupling")
+  gtest_discover_tests(test_coupling_apps TEST_FILTER "CouplingLong.*" TEST_SUFFIX ".long"
+                       PROPERTIES LABELS "long")
 endif()

@@ -12,6 +12,9 @@
 #include <string>
 #include <thread>
 
+#include <Eigen/Dense>
+#include <unsupported/Eigen/MatrixFunctions>
+
 #include "apps/coupling_app.hpp"
 #include "synthetic.hpp"
 
@@ -193,5 +196,56 @@ TEST(Sweep, MpirunTwoRanks) {
   ASSERT_EQ(std::system(cmd.c_str()), 0) << read_text(dir / "mpirun.log");
   check_gathered(dir / "sweep.h5");
   EXPECT_TRUE(fs::exists(dir / "pts" / "rank-1-of-2.done"));
+  fs::remove_all(dir);
+}
+
+// ---- millsim run end to end on the quick drum (a DEM run: label "long") ----
+// Checks, each against an independent computation from the file's own inputs:
+//  - /coupling/k equals Eq. 7 evaluated here directly on /dem/spectrum (bin-mean rule);
+//  - the PSD equals the matrix exponential of Eq. 1 with the file's k and b.
+TEST(CouplingLong, RunCommandEndToEnd) {
+  const auto dir = scratch("run");
+  const std::string out = (dir / "quick.h5").string();
+  ASSERT_EQ(run("run " + std::string(MILLSIM_SOURCE_DIR) + "/cases/coupling/quick_run.toml --quiet --no-plots" +
+                " --set dem.procedure.sample_time=0.1 --set dem.procedure.windows=2" +
+                " --set dem.procedure.spinup_max_time=0.2 --set dem.procedure.settle_max_time=0.2 --out " + out),
+            0);
+  const io::H5Reader r(out);
+  const auto s = app::read_spectrum(r);
+  const double f_mat = r.read_double("/coupling/f_mat"), xe = r.read_double("/coupling/xe_min");
+  ASSERT_EQ(s.n_classes, 1);
+  const double x = s.class_size[0], m = s.class_mass[0], N = double(s.class_count[0]), T = s.sampled_time();
+  double sum = 0;  // sum over type, bin: max(0, S/m - n E_min) / (N T), bins summed over windows
+  for (int t = 0; t < 3; ++t)
+    for (int l = 0; l < s.bins.n_bins; ++l) {
+      double n = 0, e = 0;
+      for (int w = 0; w < s.n_windows; ++w) {
+        const std::size_t i = s.bin_index(w, dem::EnergyMeasure::Dissipated, 0, dem::ContactType(t), l);
+        n += s.impacts[i];
+        e += s.energy[i];
+      }
+      sum += std::max(0.0, e / m - n * xe / x);
+    }
+  const double k = f_mat * x * sum / (N * T);
+  const double k_file = r.read_doubles("/coupling/k")[0];
+  EXPECT_GT(k, 0.0);
+  EXPECT_NEAR(k_file, k, 1e-9 * k);
+  EXPECT_EQ(r.read_doubles("/coupling/grid/k")[0], k_file);  // the feed sits in PBM class 1
+
+  std::vector<std::uint64_t> dims;
+  const auto mass = r.read_doubles("/pbm/mass", &dims);
+  const auto kk = r.read_doubles("/pbm/k"), b = r.read_doubles("/pbm/b"), times = r.read_doubles("/pbm/time");
+  const auto m0 = r.read_doubles("/pbm/m0");
+  const Eigen::Index n = Eigen::Index(kk.size());
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, n);  // A = (b - I) diag(k)
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < n; ++j) A(i, j) = (b[std::size_t(i * n + j)] - (i == j ? 1.0 : 0.0)) * kk[std::size_t(j)];
+  const Eigen::Map<const Eigen::VectorXd> v0(m0.data(), n);
+  for (std::size_t ti = 0; ti < times.size(); ++ti) {
+    const Eigen::VectorXd ref = (A * times[ti]).exp() * v0;
+    for (Eigen::Index c = 0; c < n; ++c) EXPECT_NEAR(mass[ti * std::size_t(n) + std::size_t(c)], ref(c), 1e-6);
+  }
+  EXPECT_TRUE(fs::exists(dir / "quick.csv"));
+  EXPECT_EQ(r.read_doubles("/refresh/time").size(), 1u);  // no refresh asked
   fs::remove_all(dir);
 }

@@ -166,7 +166,8 @@ TEST(Refresh, SceneWithFeedFromPsd) {
   for (int i = 0; i < 8; ++i) x.push_back(4e-3 * std::pow(2.0, -0.5 * i));
   const std::vector<double> m = {0.5, 0.3, 0.1, 0.05, 0.03, 0.02, 0, 0};
   const auto fs = coupling::scene_with_feed(base, x, m, 1e-3);
-  const auto d = coupling::representative_sizes(x);
+  auto d = coupling::representative_sizes(x);
+  d[0] = 3e-3;  // the base feed (3 mm, in class 1: 2.83 < 3 <= 4 mm) keeps its diameter
   // Classes with d_i >= 1 mm: 0..3 (d_3 = 1.19 mm; d_4 = sqrt(1e-3 * 0.707e-3) = 0.84 mm is below).
   double wsim = 0;
   int nsim = 0;
