@@ -31,12 +31,15 @@ struct Objective {
   int evals = 0;
 };
 
-// NLopt works on (log10 f, T): f spans decades, T a linear interval.
+// NLopt works on (log10 f, log10 T): both may sit anywhere in several decades (a DEM
+// threshold can be orders of magnitude below the literature value, and on a linear T axis the
+// objective is flat -- every k = 0 -- over almost all of [0, t_hi]). T = 0 is represented by
+// the floor 1e-8 t_hi (or t_lo if larger).
 double nlopt_objective(const std::vector<double>& x, std::vector<double>& grad, void* data) {
   auto* o = static_cast<Objective*>(data);
   if (!grad.empty()) throw std::logic_error("derivative-free objective");
   ++o->evals;
-  return fit_ssr(*o->cases, o->residual, std::pow(10.0, x[0]), x[1]);
+  return fit_ssr(*o->cases, o->residual, std::pow(10.0, x[0]), std::pow(10.0, x[1]));
 }
 }  // namespace
 
@@ -121,7 +124,10 @@ FitResult fit_constants(const std::vector<FitCase>& cases, const FitOptions& opt
                          fit_ssr(cases, opt.residual, fp, tp), evals, "ok"});
 
   // 2) NLopt on both parameters: DIRECT-L (global) then BOBYQA (local polish).
-  const std::vector<double> lb = {std::log10(opt.f_lo), opt.t_lo}, ub = {std::log10(opt.f_hi), opt.t_hi};
+  const double t_floor = std::max(opt.t_lo, 1e-8 * opt.t_hi);
+  const std::vector<double> lb = {std::log10(opt.f_lo), std::log10(t_floor)},
+                            ub = {std::log10(opt.f_hi), std::log10(opt.t_hi)};
+  const double lt0 = std::log10(std::max(t0, t_floor));
   auto run_local = [&](std::vector<double> x, Objective& o, nlopt::result& rc) {
     nlopt::opt loc(nlopt::LN_BOBYQA, 2);
     loc.set_lower_bounds(lb);
@@ -142,22 +148,22 @@ FitResult fit_constants(const std::vector<FitCase>& cases, const FitOptions& opt
     glob.set_upper_bounds(ub);
     glob.set_min_objective(nlopt_objective, &o);
     glob.set_maxeval(opt.nlopt_maxeval);
-    std::vector<double> x = {std::log10(f0), t0};
+    std::vector<double> x = {std::log10(f0), lt0};
     double f = 0;
     nlopt::result rc = nlopt::FAILURE;
     try { rc = glob.optimize(x, f); } catch (const nlopt::roundoff_limited&) { rc = nlopt::SUCCESS; }
     x = run_local(x, o, rc);
-    const double fm = std::pow(10.0, x[0]);
-    res.methods.push_back({"NLopt GN_DIRECT_L + LN_BOBYQA", fm, x[1],
-                           fit_ssr(cases, opt.residual, fm, x[1]), o.evals, nlopt_status(rc)});
+    const double fm = std::pow(10.0, x[0]), tm = std::pow(10.0, x[1]);
+    res.methods.push_back({"NLopt GN_DIRECT_L + LN_BOBYQA (log10 f, log10 xE)", fm, tm,
+                           fit_ssr(cases, opt.residual, fm, tm), o.evals, nlopt_status(rc)});
   }
   {
     Objective o{&cases, opt.residual};
     nlopt::result rc = nlopt::FAILURE;
-    auto x = run_local({std::log10(f0), t0}, o, rc);
-    const double fm = std::pow(10.0, x[0]);
-    res.methods.push_back({"NLopt LN_BOBYQA from literature start", fm, x[1],
-                           fit_ssr(cases, opt.residual, fm, x[1]), o.evals, nlopt_status(rc)});
+    auto x = run_local({std::log10(f0), lt0}, o, rc);
+    const double fm = std::pow(10.0, x[0]), tm = std::pow(10.0, x[1]);
+    res.methods.push_back({"NLopt LN_BOBYQA from literature start", fm, tm,
+                           fit_ssr(cases, opt.residual, fm, tm), o.evals, nlopt_status(rc)});
   }
   res.best = *std::min_element(res.methods.begin(), res.methods.end(),
                                [](const FitPoint& p, const FitPoint& q) { return p.ssr < q.ssr; });

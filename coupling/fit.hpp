@@ -11,8 +11,10 @@
 // the whole bounded interval (global: the profile is only piecewise smooth, with a kink
 // wherever a bin's mean energy crosses the threshold, and need not be unimodal), then a
 // golden-section refinement in the bracket of the best grid point. Cross-checks, on both
-// parameters with NLopt: a global DIRECT-L pass over (log10 f, T) followed by a local
+// parameters with NLopt: a global DIRECT-L pass over (log10 f, log10 T) followed by a local
 // BOBYQA polish, and BOBYQA alone from the literature start. The best of all is reported.
+// (Log scales: the objective is flat -- every k = 0 -- wherever the threshold is above all
+// impacts, so a threshold far below the start is only found on a log axis.)
 //
 // Residuals (a named choice):
 //   relative (default): r_c = (k_pred - k_meas) / k_meas, dimensionless. The measured k of

@@ -97,6 +97,14 @@ TEST(CouplingApps, FitCommandRecoversKnownConstants) {
   EXPECT_NEAR(r.read_double("/fit/xe_min"), truth.xe_min, 1e-5 * truth.xe_min);
   EXPECT_LT(r.read_double("/fit/ssr"), 1e-14);
   EXPECT_TRUE(fs::exists(dir / "fit.txt"));
+  // The k predicted-vs-measured plot, where Debian's python3 with matplotlib and h5py exists.
+  if (std::system("/usr/bin/python3 -c 'import matplotlib, h5py' > /dev/null 2>&1") == 0) {
+    const std::string plot = "/usr/bin/python3 " + std::string(MILLSIM_SOURCE_DIR) +
+                             "/apps/plots/millsim_plots.py fit " + (dir / "fit.h5").string() + " --out " +
+                             (dir / "k.png").string() + " > /dev/null 2>&1";
+    EXPECT_EQ(std::system(plot.c_str()), 0);
+    EXPECT_GT(fs::file_size(dir / "k.png"), 1000u);
+  }
   // A run without a measured case: error, and no output file.
   fs::remove(dir / "fit.h5");
   write_run(dir / "other.h5", mills[0]);
