@@ -215,10 +215,14 @@ def fit(path, out):
         cases = [c.decode() if isinstance(c, bytes) else str(c) for c in f["/fit/cases"][()]]
         fm = float(f["/fit/f_mat"][()])
         xe = float(f["/fit/xe_min"][()])
+        f0 = float(f["/fit/start/f_mat"][()]) if "/fit/start/f_mat" in f else float("nan")
+        x0 = float(f["/fit/start/xe_min"][()]) if "/fit/start/xe_min" in f else float("nan")
     fig, ax = plt.subplots(figsize=(5.5, 5))
     ax.loglog(km, kp, "o", label=f"fitted: f_Mat={fm:.3g} kg/(J m), xE_m,min={xe:.3g} J m/kg")
     pos = ks > 0
-    ax.loglog(km[pos], ks[pos], "x", color="gray", label="literature constants (0.945, 0.1)")
+    nzero = int((~pos).sum())
+    ax.loglog(km[pos], ks[pos], "x", color="gray",
+              label=f"start constants ({f0:.3g}, {x0:.3g})" + (f"; {nzero} cases k = 0, not shown" if nzero else ""))
     for c, a, b in zip(cases, km, kp):
         ax.annotate(c, (a, b), fontsize=8, xytext=(4, 4), textcoords="offset points")
     lo = min(km.min(), kp[kp > 0].min() if (kp > 0).any() else km.min()) / 2
