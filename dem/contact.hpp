@@ -73,7 +73,7 @@ struct LogHist {
 // Per-thread energy accumulators (J).
 struct EnergyAcc {
   double d_normal = 0, d_tangential = 0, d_sliding = 0, w_wall = 0;
-  double torque = 0;  // instantaneous drum (motor) torque about z, N m (walls only)
+  double torque = 0;  // integral of the drum (motor) torque about z over time, N m s (walls only)
   void add(const EnergyAcc& o) {
     d_normal += o.d_normal; d_tangential += o.d_tangential; d_sliding += o.d_sliding;
     w_wall += o.w_wall; torque += o.torque;

@@ -130,6 +130,20 @@ Simulation::Simulation(const Scene& scene, int threads) : scene_(scene) {
   troll_.resize(nthreads_);
 }
 
+void Simulation::set_threads(int threads) {
+  nthreads_ = threads > 0 ? threads : omp_get_max_threads();
+  if (nthreads_ < 1) nthreads_ = 1;
+  fbuf_.resize(nthreads_);
+  tbuf_.resize(nthreads_);
+  rbuf_.resize(nthreads_);
+  acc_.assign(nthreads_, EnergyAcc{});
+  tev_.resize(nthreads_);
+  tdisp_.assign(nthreads_, 0.0);
+  texc_.assign(nthreads_, 0.0);
+  troll_.assign(nthreads_, 0.0);
+  list_valid_ = false;  // rebuild: new partition and buffers (history is carried)
+}
+
 int Simulation::add_particle(int s, const Vec3& x, const Vec3& v, const Vec3& w) {
   if (s < 0 || s >= ns_) throw SceneError("species", "add_particle: bad species index");
   const int id = static_cast<int>(pos_.size());
@@ -560,7 +574,7 @@ void Simulation::rebuild() {
 // Forces.
 
 template <class F>
-void Simulation::pair_forces(int tid) {
+void Simulation::pair_forces(int tid, double t) {
   Vec3* fb = tid == 0 ? frc_.data() : fbuf_[tid].data();
   Vec3* tb = tid == 0 ? trq_.data() : tbuf_[tid].data();
   double* rb = tid == 0 ? roll_.data() : rbuf_[tid].data();
@@ -574,7 +588,7 @@ void Simulation::pair_forces(int tid) {
   ContactHist* hist = hist_.data();
   std::uint8_t* tf = tflag_.data();
   LogHist* lhist = F::log ? lhist_.data() : nullptr;
-  const double dt = dt_, t = t_;
+  const double dt = dt_;
   const int r0 = row_split_[tid], r1 = row_split_[tid + 1];
   for (int i = r0; i < r1; ++i) {
     const Vec3 xi = x[i], vi = v[i], wi = w[i];
@@ -640,7 +654,7 @@ void Simulation::pair_forces(int tid) {
 }
 
 template <class F>
-void Simulation::wall_forces(std::size_t i, int tid) {
+void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double phi) {
   const Vec3 x = pos_[i], v = vel_[i], w = omg_[i];
   const double r = rad_[i];
   const int s = spc_[i];
@@ -650,7 +664,6 @@ void Simulation::wall_forces(std::size_t i, int tid) {
   std::uint32_t mask = wmask_[i];  // bit q: wall slot q touching (avoids loading wh)
   Vec3 f{}, tq{};
   double roll = 0;
-  const double om = om_;
   // One wall contact (or its end); b is the wall, n from the wall to the particle.
   auto contact = [&](int slot, int wtype, const Vec3& n, double delta, const Vec3& rc,
                      const Vec3& vw, bool drum) __attribute__((always_inline)) {
@@ -665,7 +678,7 @@ void Simulation::wall_forces(std::size_t i, int tid) {
         if constexpr (F::log) {
           if (p.log_type >= 0) {
             const LogHist& l = wl[slot];
-            tev_[tid].push_back({l.t_start, t_, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak,
+            tev_[tid].push_back({l.t_start, t, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak,
                                  id_[i], -1 - slot, static_cast<std::int16_t>(s), -1,
                                  static_cast<std::int16_t>(p.log_type)});
           }
@@ -673,12 +686,12 @@ void Simulation::wall_forces(std::size_t i, int tid) {
       }
       return;
     }
-    const ContactOut o = eval_contact<F>(p, n, delta, vrel, dt_, t_, h,
+    const ContactOut o = eval_contact<F>(p, n, delta, vrel, dt_, t, h,
                                          F::log ? &wl[slot] : nullptr, acc);
     acc.w_wall += 0.5 * dot(h.f_prev + o.force, vw) * dt_;  // trapezoid, contact.hpp
     h.f_prev = o.force;
     mask |= 1u << slot;
-    if (drum) acc.torque += cross(rc, o.force).z;
+    if (drum) acc.torque += cross(rc, o.force).z * dt_;  // ∫ torque dt
     f += o.force;
     if constexpr (F::tangential) tq -= r * cross(n, o.ft);
     if constexpr (F::rolling) roll += p.mu_r * std::fabs(o.fn) * r;
@@ -711,7 +724,7 @@ void Simulation::wall_forces(std::size_t i, int tid) {
       const auto& L = m.lifters;
       bool used[2] = {false, false};
       auto geom = [&](int k, Vec3& n, double& delta, Vec3& rc) {
-        const double a = phi_ + 2.0 * kPi * k / L.count;
+        const double a = phi + 2.0 * kPi * k / L.count;
         const double ca = std::cos(a), sa = std::sin(a);
         const Vec3 er{ca, sa, 0}, et{-sa, ca, 0};
         const double u = dot(x, er), vv = dot(x, et);
@@ -770,85 +783,118 @@ void Simulation::wall_forces(std::size_t i, int tid) {
   if constexpr (F::rolling) roll_[i] += roll;
 }
 
-template <class F>
-void Simulation::compute_forces(bool kick) {
-  const std::size_t N = pos_.size();
-  const Vec3 g = scene_.effects.gravity ? scene_.gravity : Vec3{};
-  const double hdt = 0.5 * dt_;
-  om_ = drum_speed(t_);
-  for (int q = 0; q < nthreads_; ++q) troll_[q] = 0;
-#pragma omp parallel num_threads(nthreads_)
-  {
-    const int tid = omp_get_thread_num();
-    {
-      Vec3* fb = tid == 0 ? frc_.data() : fbuf_[tid].data();
-      Vec3* tb = tid == 0 ? trq_.data() : tbuf_[tid].data();
-      double* rb = tid == 0 ? roll_.data() : rbuf_[tid].data();
-      std::fill(fb, fb + N, Vec3{});
-      if constexpr (F::tangential) std::fill(tb, tb + N, Vec3{});
-      else if (tid == 0) std::fill(tb, tb + N, Vec3{});
-      if constexpr (F::rolling) std::fill(rb, rb + N, 0.0);
-    }
-    pair_forces<F>(tid);
-#pragma omp barrier
-    double droll = 0;
-    for (int i = part_split_[tid]; i < part_split_[tid + 1]; ++i) {
-      for (int q = 1; q < nthreads_; ++q) {
-        frc_[i] += fbuf_[q][i];
-        if constexpr (F::tangential) trq_[i] += tbuf_[q][i];
-        if constexpr (F::rolling) roll_[i] += rbuf_[q][i];
-      }
-      if (nslots_ > 0) wall_forces<F>(i, tid);
-      frc_[i] += mass_[i] * g;
-      Vec3 wh{};
-      if constexpr (F::rolling) {
-        // Eq. 15, type A: constant torque opposing the particle's own rotation, the sum of
-        // mu_r |F_n| R over its contacts.
-        const double wn = norm(omg_[i]);
-        if (wn > 0 && roll_[i] > 0) {
-          wh = omg_[i] * (1.0 / wn);
-          trq_[i] -= roll_[i] * wh;
-        }
-      }
-      if (kick) {
-        vel_[i] += (hdt * invm_[i]) * frc_[i];
-        omg_[i] += (hdt * invi_[i]) * trq_[i];
-        // Rolling dissipation with the full-step velocity: exact ledger (contact.hpp).
-        if constexpr (F::rolling) droll += roll_[i] * dot(wh, omg_[i]) * dt_;
-      }
-    }
-    troll_[tid] = droll;
-  }
-}
-
+// One parallel region for n steps. Per step: (A) first half kick + drift of the thread's
+// particles, zeroing their force slots; barrier; rebuild if any particle moved more than
+// skin/2 (one thread); (C) pair forces of the thread's rows into its buffer; barrier;
+// (D) reduction of the buffers for the thread's particles (in thread order), walls,
+// gravity, rolling resistance, final half kick. D and the next A touch only the thread's own
+// particles, so two barriers a step suffice. Events and energies are gathered per thread and
+// processed after the region, in thread order (deterministic).
 template <class F>
 void Simulation::run_steps(std::int64_t n) {
   if (!list_valid_) rebuild();
-  if (!forces_valid_) {
-    compute_forces<F>(false);
-    process_events();
-    forces_valid_ = true;
-  }
   const std::size_t N = pos_.size();
+  for (int q = 1; q < nthreads_; ++q) {
+    if (fbuf_[q].size() != N) { fbuf_[q].assign(N, Vec3{}); tbuf_[q].assign(N, Vec3{}); rbuf_[q].assign(N, 0.0); }
+  }
+  const Vec3 g = scene_.effects.gravity ? scene_.gravity : Vec3{};
   const double hdt = 0.5 * dt_, dt = dt_;
   const double lim = 0.25 * skin_ * skin_;  // (skin/2)^2
-  for (std::int64_t s = 0; s < n; ++s) {
-    double maxd = 0;
-#pragma omp parallel for num_threads(nthreads_) schedule(static) reduction(max : maxd)
-    for (std::size_t i = 0; i < N; ++i) {
-      vel_[i] += (hdt * invm_[i]) * frc_[i];
-      omg_[i] += (hdt * invi_[i]) * trq_[i];
-      pos_[i] += dt * vel_[i];
-      const Vec3 d = pos_[i] - xref_[i];
-      maxd = std::max(maxd, dot(d, d));
+  const double t0 = t_, phi0 = phi_;
+  const bool init = !forces_valid_;
+  double t_end = t0, phi_end = phi0;
+  bool rebuilt_any = false;
+#pragma omp parallel num_threads(nthreads_)
+  {
+    const int tid = omp_get_thread_num();
+    double t = t0, phi = phi0;
+    // Per-particle part D (and the force evaluation without kick at the start).
+    auto part_d = [&](bool kick, double tt, double om, double ph) {
+      double droll = 0;
+      for (int i = part_split_[tid]; i < part_split_[tid + 1]; ++i) {
+        for (int q = 1; q < nthreads_; ++q) {
+          frc_[i] += fbuf_[q][i];
+          fbuf_[q][i] = Vec3{};
+          if constexpr (F::tangential) { trq_[i] += tbuf_[q][i]; tbuf_[q][i] = Vec3{}; }
+          if constexpr (F::rolling) { roll_[i] += rbuf_[q][i]; rbuf_[q][i] = 0.0; }
+        }
+        if (nslots_ > 0) wall_forces<F>(i, tid, tt, om, ph);
+        frc_[i] += mass_[i] * g;
+        Vec3 wh{};
+        if constexpr (F::rolling) {
+          // Eq. 15, type A: constant torque opposing the particle's own rotation, the sum of
+          // mu_r |F_n| R over its contacts.
+          const double wn = norm(omg_[i]);
+          if (wn > 0 && roll_[i] > 0) {
+            wh = omg_[i] * (1.0 / wn);
+            trq_[i] -= roll_[i] * wh;
+          }
+        }
+        if (kick) {
+          vel_[i] += (hdt * invm_[i]) * frc_[i];
+          omg_[i] += (hdt * invi_[i]) * trq_[i];
+          // Rolling dissipation with the full-step velocity: exact ledger (contact.hpp).
+          if constexpr (F::rolling) droll += roll_[i] * dot(wh, omg_[i]) * dt;
+        }
+      }
+      troll_[tid] += droll;
+    };
+    auto zero_own = [&]() {
+      for (int i = part_split_[tid]; i < part_split_[tid + 1]; ++i) {
+        frc_[i] = Vec3{};
+        trq_[i] = Vec3{};
+        roll_[i] = 0.0;
+      }
+    };
+    if (init) {
+      zero_own();
+#pragma omp barrier
+      pair_forces<F>(tid, t);
+#pragma omp barrier
+      part_d(false, t, drum_speed(t), phi);
+#pragma omp barrier
     }
-    phi_ += drum_speed(t_ + hdt) * dt;
-    t_ += dt;
-    if (maxd > lim) rebuild();
-    compute_forces<F>(true);
-    process_events();
-    ++steps_;
+    for (std::int64_t s = 0; s < n; ++s) {
+      double maxd = 0;
+      for (int i = part_split_[tid]; i < part_split_[tid + 1]; ++i) {
+        vel_[i] += (hdt * invm_[i]) * frc_[i];
+        omg_[i] += (hdt * invi_[i]) * trq_[i];
+        pos_[i] += dt * vel_[i];
+        const Vec3 d = pos_[i] - xref_[i];
+        maxd = std::max(maxd, dot(d, d));
+        frc_[i] = Vec3{};
+        trq_[i] = Vec3{};
+        roll_[i] = 0.0;
+      }
+      tdisp_[tid] = maxd;
+      phi += drum_speed(t + hdt) * dt;
+      t = t0 + static_cast<double>(s + 1) * dt;
+#pragma omp barrier
+      double m = 0;
+      for (int q = 0; q < nthreads_; ++q) m = std::max(m, tdisp_[q]);
+      if (m > lim) {
+#pragma omp single
+        {
+          rebuild();
+          rebuilt_any = true;
+        }
+      }
+      pair_forces<F>(tid, t);
+#pragma omp barrier
+      part_d(true, t, drum_speed(t), phi);
+    }
+#pragma omp single nowait
+    {
+      t_end = t;
+      phi_end = phi;
+    }
   }
+  (void)rebuilt_any;
+  t_ = t_end;
+  phi_ = phi_end;
+  steps_ += n;
+  forces_valid_ = true;
+  process_events();
 }
 
 void Simulation::process_events() {
@@ -859,7 +905,7 @@ void Simulation::process_events() {
     energy_.d_sliding += a.d_sliding;
     energy_.w_wall += a.w_wall;
     energy_.d_rolling += troll_[q];
-    torque_int_ += a.torque * dt_;
+    torque_int_ += a.torque;
     acc_[q] = EnergyAcc{};
     troll_[q] = 0;
     max_excursion_ = std::max(max_excursion_, texc_[q]);

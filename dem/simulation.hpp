@@ -110,6 +110,8 @@ class Simulation {
   double max_excursion() const { return max_excursion_; }
   double mass_of_species(int s) const { return spmass_[s]; }
   int threads() const { return nthreads_; }
+  // Change the thread count (the next step rebuilds the list and its partition).
+  void set_threads(int threads);
   const Scene& scene() const { return scene_; }
   // Feed class of species s (-1: media).
   int feed_class(int s) const { return feed_class_[s]; }
@@ -119,9 +121,8 @@ class Simulation {
 
  private:
   template <class F> void run_steps(std::int64_t n);
-  template <class F> void compute_forces(bool kick);
-  template <class F> void pair_forces(int tid);
-  template <class F> void wall_forces(std::size_t i, int tid);
+  template <class F> void pair_forces(int tid, double t);
+  template <class F> void wall_forces(std::size_t i, int tid, double t, double om, double phi);
   void rebuild();
   void process_events();
   void emit(int tid, const ContactEvent& e);
@@ -149,7 +150,6 @@ class Simulation {
   std::vector<ContactHist> whist_;   // [i * nslots + slot]
   std::vector<LogHist> wlog_;
   std::vector<std::uint32_t> wmask_;  // touching wall slots of each particle (bits)
-  double om_ = 0;                     // drum speed at the current force evaluation
 
   // Neighbour list (half, CSR) with aligned history.
   std::vector<std::int32_t> row_, nbr_;
