@@ -226,6 +226,7 @@ int cmd_sweep(int argc, char** argv) {
       const auto vals = point_values(p);
       std::vector<std::string> args = {self, job, opt.case_path, "--quiet", "--threads", std::to_string(threads),
                                        "--out", (fs::path(dir) / (point_name(p) + ".h5")).string()};
+      if (job == "run") args.push_back("--no-plots");  // plots of a sweep: from the gathered file
       for (const auto& s : opt.sets) { args.push_back("--set"); args.push_back(s); }
       for (std::size_t k = 0; k < vary.size(); ++k) { args.push_back("--set"); args.push_back(vary[k].key + "=" + vals[k]); }
       running.push_back({spawn(args, fs::path(dir) / (point_name(p) + ".log")), p, std::chrono::steady_clock::now()});
