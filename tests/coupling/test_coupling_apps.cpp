@@ -257,3 +257,29 @@ TEST(CouplingLong, RunCommandEndToEnd) {
   EXPECT_EQ(r.read_doubles("/refresh/time").size(), 1u);  // no refresh asked
   fs::remove_all(dir);
 }
+
+// Bad input to the coupling commands: a clear error naming the key, exit code != 0, no output.
+// (All fail while reading the case, before any DEM work.)
+TEST(CouplingApps, BadInputNamesTheKeyAndLeavesNoOutput) {
+  const auto dir = scratch("bad");
+  const std::string quick_k = std::string(MILLSIM_SOURCE_DIR) + "/cases/coupling/quick_k.toml";
+  const std::string quick_run = std::string(MILLSIM_SOURCE_DIR) + "/cases/coupling/quick_run.toml";
+  const std::string out = (dir / "out.h5").string(), log = (dir / "log.txt").string();
+  auto fails_naming = [&](const std::string& args, const std::string& needle) {
+    const std::string cmd = std::string(MILLSIM_EXE) + " " + args + " --out " + out + " > " + log + " 2>&1";
+    const int rc = std::system(cmd.c_str());
+    EXPECT_NE(rc, 0) << args;
+    EXPECT_NE(read_text(log).find(needle), std::string::npos) << args << "\n" << read_text(log);
+    EXPECT_FALSE(fs::exists(out)) << args;
+  };
+  fails_naming("k " + quick_k + " --set coupling.xe_mn=0.1", "coupling.xe_mn");
+  fails_naming("k " + quick_k + " --set coupling.energy=kinetic", "coupling.energy");
+  fails_naming("k " + quick_k + " --set coupling.confidence=1.5", "coupling.confidence");
+  fails_naming("k " + quick_k + " --set coupling.f_mat=-1", "coupling.f_mat");
+  fails_naming("run " + quick_run + " --no-plots --set coupling.refresh.interval_min=5", "coupling.refresh.min_size_mm");
+  fails_naming("run " + quick_run + " --no-plots --set pbm.rates.kind=\"austin\"", "pbm.rates");
+  fails_naming("run " + quick_run + " --no-plots --set pbm.top_mm=2", "dem.species");  // 3 mm feed > top size
+  std::ofstream(dir / "bad.csv") << "case,feed_diameter_mm,k_per_min\n30-3,3,fast\n";
+  fails_naming("fit " + (dir / "x.h5").string() + " --measured " + (dir / "bad.csv").string(), "k_per_min");
+  fs::remove_all(dir);
+}
