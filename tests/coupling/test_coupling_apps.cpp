@@ -214,7 +214,7 @@ TEST(Sweep, MpirunTwoRanks) {
 TEST(CouplingLong, RunCommandEndToEnd) {
   const auto dir = scratch("run");
   const std::string out = (dir / "quick.h5").string();
-  ASSERT_EQ(run("run " + std::string(MILLSIM_SOURCE_DIR) + "/cases/coupling/quick_run.toml --quiet --no-plots" +
+  ASSERT_EQ(run("run " + std::string(MILLSIM_SOURCE_DIR) + "/cases/coupling/quick_run.toml --quiet" +
                 " --set dem.procedure.sample_time=0.1 --set dem.procedure.windows=2" +
                 " --set dem.procedure.spinup_max_time=0.2 --set dem.procedure.settle_max_time=0.2 --out " + out),
             0);
@@ -255,6 +255,11 @@ TEST(CouplingLong, RunCommandEndToEnd) {
   }
   EXPECT_TRUE(fs::exists(dir / "quick.csv"));
   EXPECT_EQ(r.read_doubles("/refresh/time").size(), 1u);  // no refresh asked
+  if (std::system("/usr/bin/python3 -c 'import matplotlib, h5py' > /dev/null 2>&1") == 0) {
+    for (const char* p : {"spectrum", "frequency", "contributing", "psd"}) {
+      EXPECT_TRUE(fs::exists(dir / ("quick_" + std::string(p) + ".png"))) << p;
+    }
+  }
   fs::remove_all(dir);
 }
 
