@@ -90,7 +90,7 @@ struct ContactOut {
 // velocity of a's contact point minus b's (half-step velocities); dt step. Updates the
 // history and returns forces. acc gets the damping/sliding work of this step.
 template <class F>
-inline ContactOut eval_contact(const PairParams& p, const Vec3& n, double delta, const Vec3& vrel,
+[[gnu::always_inline]] inline ContactOut eval_contact(const PairParams& p, const Vec3& n, double delta, const Vec3& vrel,
                                double dt, double t, ContactHist& h, LogHist* lh, EnergyAcc& acc) {
   const double sd = std::sqrt(delta);
   const double qd = std::sqrt(sd);
@@ -172,7 +172,7 @@ inline ContactOut eval_contact(const PairParams& p, const Vec3& n, double delta,
 // Contact ended (overlap <= 0 after touching): the last half interval of the trapezoid
 // (F_n -> 0), release the spring energy. vrel, n as in eval_contact.
 template <class F>
-inline void end_contact(const Vec3& n, const Vec3& vrel, double dt, ContactHist& h, LogHist* lh,
+[[gnu::always_inline]] inline void end_contact(const Vec3& n, const Vec3& vrel, double dt, ContactHist& h, LogHist* lh,
                         EnergyAcc& acc) {
   const double vn = dot(vrel, n);
   const double wdn = -0.5 * h.fnd_prev * vn * dt;

@@ -382,6 +382,7 @@ void Simulation::insert_in_box(int s, std::int64_t count, const Vec3& lo, const 
 
 void Simulation::rebuild() {
   const std::size_t N = pos_.size();
+  if (t_rebuild_ < t_) t_rebuild_ = t_;
   ++rebuilds_;
   const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
   // 1. Contacts in progress, keyed by the pair of particle ids.
@@ -545,9 +546,38 @@ void Simulation::rebuild() {
           hist_[k] = hh;
           tflag_[k] = 1;
           if (logging) lhist_[k] = c.l;
+          carried_[slot[q]].id_a = -1;  // matched
           break;
         }
       }
+    // A contact whose pair left the list (it separated by more than the skin within one
+    // step): end it here, as the pair loop would have.
+    bool unmatched = false;
+    for (const auto& c : carried_) unmatched |= c.id_a >= 0;
+    if (unmatched) {
+      std::vector<std::int32_t> where(N);
+      for (std::size_t i = 0; i < N; ++i) where[id_[i]] = static_cast<std::int32_t>(i);
+      for (auto& c : carried_) {
+        if (c.id_a < 0) continue;
+        const std::size_t i = where[c.id_a], j = where[c.id_b];
+        const Vec3 d = pos_[i] - pos_[j];
+        const Vec3 n = d * (1.0 / norm(d));
+        const Vec3 vrel = (vel_[i] - vel_[j]) - cross(rad_[i] * omg_[i] + rad_[j] * omg_[j], n);
+        EnergyAcc& acc = acc_[0];
+        if (scene_.effects.tangential) {
+          if (logging) end_contact<Flags<true, false, true, false>>(n, vrel, dt_, c.h, &c.l, acc);
+          else end_contact<Flags<true, false, false, false>>(n, vrel, dt_, c.h, nullptr, acc);
+        } else {
+          if (logging) end_contact<Flags<false, false, true, false>>(n, vrel, dt_, c.h, &c.l, acc);
+          else end_contact<Flags<false, false, false, false>>(n, vrel, dt_, c.h, nullptr, acc);
+        }
+        const PairParams& p = pp_[spc_[i] * ns_ + spc_[j]];
+        if (logging && p.log_type >= 0)
+          tev_[0].push_back({c.l.t_start, t_rebuild_, c.l.ed_n, c.l.ed_t, c.l.e_coll, c.l.f_peak,
+                             c.l.d_peak, c.id_a, c.id_b, static_cast<std::int16_t>(spc_[i]),
+                             static_cast<std::int16_t>(spc_[j]), static_cast<std::int16_t>(p.log_type)});
+      }
+    }
   }
   // 6. Thread partitions: rows balanced by entries, particles evenly.
   row_split_.assign(nthreads_ + 1, static_cast<int>(N));
@@ -875,6 +905,7 @@ void Simulation::run_steps(std::int64_t n) {
       if (m > lim) {
 #pragma omp single
         {
+          t_rebuild_ = t;
           rebuild();
           rebuilt_any = true;
         }

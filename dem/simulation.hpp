@@ -171,6 +171,7 @@ class Simulation {
   std::vector<Vec3> scratch_v_;
 
   bool forces_valid_ = false, list_valid_ = false;
+  double t_rebuild_ = 0;  // time of the step a rebuild happens in
   bool rotating_ = false;
   double t_rot0_ = 0, phi_ = 0;
   EnergyTotals energy_;

@@ -3,7 +3,7 @@
 // CASE: 30-3 | 20-3 | 10-3 | 5-3 | 30-6 | 3-1.5. One simulation is prepared (insert, settle
 // PREP_SETTLE s, rotate PREP_SPIN s; defaults 0.3 and 0.5), then 1 and 2 threads are timed
 // in turn on the same state, REPEATS times each, with impact logging on (unless off=).
-// Prints particle-steps per second per run (wall clock, and per CPU second), the medians
+// BENCH_ONE_THREAD=1 times 1 thread only. Prints particle-steps per second per run (wall clock, and per CPU second), the medians
 // and the 2-thread speed-up (median of the per-pair ratios).
 #include <omp.h>
 #include <sys/resource.h>
@@ -72,6 +72,7 @@ int main(int argc, char** argv) {
   for (int r = 0; r < repeats; ++r) {
     double rate[3] = {0, 0, 0};
     for (int th : {1, 2}) {
+      if (th == 2 && env("BENCH_ONE_THREAD", 0) != 0) continue;
       sim.set_threads(th);
       sim.step(1);  // rebuild for the new partition outside the timing
       const long rb0 = sim.rebuilds();
@@ -84,7 +85,7 @@ int main(int argc, char** argv) {
       std::printf("  repeat %d, %d thread%s: %7.3f M particle-steps/s wall (%.2f s), %7.3f M per CPU-s, %ld rebuilds\n",
                   r, th, th > 1 ? "s" : " ", rate[th] / 1e6, w, per_cpu / 1e6, sim.rebuilds() - rb0);
     }
-    ratio.push_back(rate[2] / rate[1]);
+    if (rate[2] > 0) ratio.push_back(rate[2] / rate[1]);
   }
   std::printf("median: 1 thread %.3f M/s (%.3f M per CPU-s), 2 threads %.3f M/s, speed-up %.2f\n",
               median(w1) / 1e6, median(c1) / 1e6, median(w2) / 1e6, median(ratio));

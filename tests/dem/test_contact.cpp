@@ -286,3 +286,47 @@ TEST(Conservation, FreeFallExact) {
   EXPECT_NEAR(x.x, xe.x, 1e-11); EXPECT_NEAR(x.y, xe.y, 1e-11); EXPECT_NEAR(x.z, xe.z, 1e-11);
   EXPECT_NEAR(v.x, ve.x, 1e-11); EXPECT_NEAR(v.y, ve.y, 1e-11); EXPECT_NEAR(v.z, ve.z, 1e-11);
 }
+
+// Contact history (tangential spring, damping forces, log state) is carried across neighbour
+// list rebuilds and particle re-sorting: a run rebuilding every step equals a run that never
+// rebuilds, to round-off. The oblique, sticking collision depends on the spring history.
+TEST(NeighbourList, HistoryCarriedAcrossRebuilds) {
+  auto run = [](double skin) {
+    Scene s = one_material_scene(kG, kNu, kRho, kR, 0.7, 0.8, 0.05);
+    s.effects.gravity = false;
+    s.effects.tangential = true;
+    s.effects.rolling = true;
+    s.effects.impact_log = true;
+    s.skin = skin;
+    s.dt = 0.02 * min_rayleigh_time(s);
+    Simulation sim(s, 1);
+    sim.set_collect_all(true);
+    // Glancing contact: the bodies pass each other along y (their cell order swaps).
+    const int a = sim.add_particle(0, {-0.8 * kR, -1.5 * kR, 0}, {0.02, 0.3, 0.0}, {0, 0, 3});
+    const int b = sim.add_particle(0, {0.8 * kR, 1.5 * kR, 0.1 * kR}, {-0.02, -0.3, 0.0}, {1, 0, -2});
+    sim.step(40000);
+    struct Out { Vec3 va, vb, wa, wb; double ed; std::int64_t rebuilds; } o;
+    o.va = sim.velocities()[sim.index_of(a)];
+    o.vb = sim.velocities()[sim.index_of(b)];
+    o.wa = sim.angular_velocities()[sim.index_of(a)];
+    o.wb = sim.angular_velocities()[sim.index_of(b)];
+    o.ed = sim.events().empty() ? -1 : sim.events()[0].ed_n + sim.events()[0].ed_t;
+    o.rebuilds = sim.rebuilds();
+    return o;
+  };
+  const auto once = run(20 * kR);
+  const auto every = run(1e-12);
+  EXPECT_LE(once.rebuilds, 2);
+  EXPECT_GT(every.rebuilds, 30000);
+  EXPECT_GT(once.ed, 0.0);
+  EXPECT_NEAR(every.ed, once.ed, 1e-9 * once.ed);
+  const Vec3 pairs[][2] = {{once.va, every.va}, {once.vb, every.vb}, {once.wa, every.wa}, {once.wb, every.wb}};
+  for (const auto& p : pairs) {
+    const double sc = norm(p[0]) + 1e-6;
+    EXPECT_NEAR(p[0].x, p[1].x, 1e-9 * sc);
+    EXPECT_NEAR(p[0].y, p[1].y, 1e-9 * sc);
+    EXPECT_NEAR(p[0].z, p[1].z, 1e-9 * sc);
+  }
+  // Tangential friction acted (spins changed beyond the rolling resistance alone).
+  EXPECT_GT(std::fabs(once.wa.x) + std::fabs(once.wa.y), 1e-3);
+}
