@@ -13,3 +13,8 @@ if(TARGET millsim_io AND TARGET millsim)
   add_dependencies(test_dem_case millsim)
   gtest_discover_tests(test_dem_case PROPERTIES LABELS "dem")
 endif()
+
+add_executable(test_dem_long test_long.cpp)
+millsim_target_defaults(test_dem_long)
+target_link_libraries(test_dem_long PRIVATE millsim_dem GTest::gtest_main)
+gtest_discover_tests(test_dem_long PROPERTIES LABELS "dem;long")

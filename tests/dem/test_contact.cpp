@@ -330,3 +330,37 @@ TEST(NeighbourList, HistoryCarriedAcrossRebuilds) {
   // Tangential friction acted (spins changed beyond the rolling resistance alone).
   EXPECT_GT(std::fabs(once.wa.x) + std::fabs(once.wa.y), 1e-3);
 }
+
+// Feed-feed charging (science.md §3): "whole" charges each of the two feed particles with the
+// contact's whole E_d; "compliance" splits it by (1 - nu^2)/E (half each for equal beads).
+TEST(ImpactLog, FeedFeedChargeWholeAndCompliance) {
+  for (const char* mode : {"whole", "compliance"}) {
+    SCOPED_TRACE(mode);
+    Scene s = one_material_scene(kG, kNu, kRho, kR, 0.5);
+    s.effects.gravity = false;
+    s.effects.impact_log = true;
+    s.feed_feed_charge = mode;
+    s.dt = 0.02 * min_rayleigh_time(s);
+    Simulation sim(s, 1);
+    sim.add_particle(0, {-kR - 1e-6, 0, 0}, {0.5, 0, 0});
+    sim.add_particle(0, {kR + 1e-6, 0, 0}, {-0.5, 0, 0});
+    Spectrum spec;
+    sim.init_spectrum(spec, 1);
+    sim.begin_sampling(&spec, 0.0, 1.0, false);
+    sim.set_collect_all(true);
+    sim.step(5000);
+    ASSERT_EQ(sim.events().size(), 1u);
+    const double ed = sim.events()[0].ed_n + sim.events()[0].ed_t;
+    const double m = sphere_mass(kR, kRho);
+    EXPECT_NEAR(ed, (1 - 0.25) * 0.5 * (0.5 * m) * 1.0, 0.005 * ed);  // (1 - e^2) 1/2 m* v^2
+    double impacts = 0, energy = 0;
+    for (int l = 0; l < spec.bins.n_bins; ++l) {
+      const auto bi = spec.bin_index(0, EnergyMeasure::Dissipated, 0, ContactType::FeedFeed, l);
+      impacts += spec.impacts[bi];
+      energy += spec.energy[bi];
+    }
+    EXPECT_EQ(impacts, 2.0);  // an impact for each feed particle
+    EXPECT_NEAR(energy, std::string(mode) == "whole" ? 2 * ed : ed, 1e-12 * ed);
+    EXPECT_EQ(spec.contacts[spec.contact_index(0, 0, ContactType::FeedFeed)], 1.0);
+  }
+}
