@@ -118,7 +118,7 @@ inline void write_rates(io::H5Writer& h, const coupling::RateResult& r, const st
                         const std::string& g = "/coupling") {
   using U = std::uint64_t;
   const U C = r.classes.size(), T = dem::kNumContactTypes, W = r.n_windows;
-  std::vector<double> size, k, kci, kmin, kcimin, emin, kwin;
+  std::vector<double> size, k, kci, kmin, kcimin, emin, emax, kwin;
   std::vector<double> contrib, eabove, ebelow, fabove, fbelow;
   std::vector<std::int64_t> count;
   for (const auto& c : r.classes) {
@@ -128,6 +128,7 @@ inline void write_rates(io::H5Writer& h, const coupling::RateResult& r, const st
     kmin.push_back(60.0 * c.k);
     kcimin.push_back(60.0 * c.k_ci);
     emin.push_back(c.e_m_min);
+    emax.push_back(c.e_m_max);
     count.push_back(c.count);
     for (int w = 0; w < r.n_windows; ++w)
       kwin.push_back(c.k_window.empty() ? std::nan("") : c.k_window[w]);
@@ -147,6 +148,7 @@ inline void write_rates(io::H5Writer& h, const coupling::RateResult& r, const st
   h.write(g + "/k_ci_per_min", kcimin, {}, "1/min");
   h.write(g + "/k_window", kwin, {C, W}, "1/s");
   h.write(g + "/e_m_min", emin, {}, "J/kg");
+  h.write(g + "/e_m_max", emax, {}, "J/kg");
   h.write(g + "/contributing_energy_rate", contrib, {C, T}, "J/(kg s)");
   h.write(g + "/energy_rate_above", eabove, {C, T}, "J/(kg s)");
   h.write(g + "/energy_rate_below", ebelow, {C, T}, "J/(kg s)");
@@ -195,6 +197,13 @@ inline std::string rates_table(const coupling::RateResult& r) {
     for (int t = 0; t < dem::kNumContactTypes; ++t)
       o << fmt(t ? "/%.0f" : "%.0f", tot > 0 ? 100 * c.contributing.by_type[t] / tot : 0.0);
     o << fmt("  %9.3g", c.freq_above.total()) << fmt("  %8.3g", c.freq_below.total()) << '\n';
+  }
+  for (std::size_t i = 0; i < r.classes.size(); ++i) {
+    const auto& c = r.classes[i];
+    if (c.count > 0 && c.k == 0 && c.e_m_max > 0)
+      o << "  note: class " << i + 1 << ": no impact above the threshold (strongest E_m = "
+        << fmt("%.3g", c.e_m_max) << " J/kg, E_m,min = " << fmt("%.3g", c.e_m_min)
+        << " J/kg): k = 0 for any xE_m,min above " << fmt("%.3g", c.e_m_max * c.size) << " J m/kg\n";
   }
   return o.str();
 }

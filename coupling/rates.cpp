@@ -2,6 +2,7 @@
 #include "coupling/rates.hpp"
 
 #include <boost/math/distributions/students_t.hpp>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -139,6 +140,7 @@ ClassRate class_rate(const dem::Spectrum& s, int c, double x, const MaterialCons
   for_each_bin(s, opt.measure, c, [&](const BinRef& b, double n, double e) {
     const double em = e / (n * m);  // exact mean mass-specific energy of the bin, J/kg
     const double f = n / (N * T);   // f_coll,l, impacts per particle per s
+    r.e_m_max = std::max(r.e_m_max, em);
     if (em > r.e_m_min) {           // strictly above: contributes (Eq. 7)
       const double d = em - r.e_m_min;
       r.contributing.by_type[b.type] += f * d;

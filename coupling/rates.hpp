@@ -60,6 +60,7 @@ struct ClassRate {
   double particle_mass = 0;    // m_feed of the spectrum class, kg
   std::int64_t count = 0;      // particles of the spectrum class in the DEM
   double e_m_min = 0;          // threshold E_m,min = xE_m,min / x, J/kg
+  double e_m_max = 0;          // largest bin-mean E_m of the class's impacts, J/kg (0: none)
   double k = 0;                // Eq. 7, 1/s
   double k_ci = 0;             // half-width of the confidence interval, 1/s (NaN: < 2 windows)
   std::vector<double> k_window;  // batch k of each window, 1/s

@@ -38,6 +38,7 @@ TEST(Eq7, HandComputedSyntheticSpectrum) {
   const auto r = coupling::breakage_rates(s, mc).classes.at(0);
   const double emin = 0.1 / 3e-3;
   EXPECT_DOUBLE_EQ(r.e_m_min, emin);
+  EXPECT_NEAR(r.e_m_max, 1.5e5, 1e-9);  // the overflow impact, 1.5 J / 1e-5 kg
   const double c_fm = 0.02 * (100 - emin) + 0.001 * (1.5e5 - emin);
   const double c_fv = 0.004 * (200 - emin);
   const double tol = 1e-12;
