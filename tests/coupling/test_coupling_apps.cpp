@@ -288,3 +288,33 @@ TEST(CouplingApps, BadInputNamesTheKeyAndLeavesNoOutput) {
   fails_naming("fit " + (dir / "x.h5").string() + " --measured " + (dir / "bad.csv").string(), "k_per_min");
   fs::remove_all(dir);
 }
+
+// [coupling] keys: literature defaults, explicit values, a material file with provenance.
+TEST(CouplingApps, CouplingSectionAndMaterialFile) {
+  const auto dir = scratch("material");
+  {
+    const auto c = io::Case::from_string("[coupling]\nenergy = \"collision\"\n", "t.toml");
+    const auto s = app::read_coupling(c);
+    EXPECT_EQ(s.constants.f_mat, 0.945);
+    EXPECT_EQ(s.constants.xe_min, 0.1);
+    EXPECT_EQ(s.options.measure, dem::EnergyMeasure::Collision);
+    EXPECT_EQ(s.options.confidence, 0.95);
+    c.finish();
+  }
+  std::ofstream(dir / "glass.toml") << "[vogel_peukert]\nf_mat = 2.5\nxe_min = 0.02\nsource = \"fit of six mills\"\n"
+                                       "[provenance]\ncommit = \"abc\"\n";
+  {
+    const auto c = io::Case::from_string("[coupling]\nconstants_file = \"" + (dir / "glass.toml").string() + "\"\n", "t.toml");
+    const auto s = app::read_coupling(c);
+    EXPECT_EQ(s.constants.f_mat, 2.5);
+    EXPECT_EQ(s.constants.xe_min, 0.02);
+    EXPECT_NE(s.constants_source.find("fit of six mills"), std::string::npos);
+    c.finish();
+  }
+  {
+    const auto c = io::Case::from_string("[coupling]\nf_mat = 1.0\nconstants_file = \"" +
+                                         (dir / "glass.toml").string() + "\"\n", "t.toml");
+    EXPECT_THROW(app::read_coupling(c), io::CaseError);
+  }
+  fs::remove_all(dir);
+}
