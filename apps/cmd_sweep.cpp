@@ -183,18 +183,21 @@ int cmd_sweep(int argc, char** argv) {
     for (const auto& x : v.values) ident << " " << x;
     ident << "\n";
   }
-  const fs::path idfile = fs::path(dir) / "sweep.txt";
-  if (fs::exists(idfile)) {
-    if (read_file(idfile) != ident.str())
-      throw std::runtime_error(dir + " holds a different sweep (see " + idfile.string() +
-                               "); use another --dir");
-  } else {
-    io::write_text_atomic(idfile.string(), ident.str());
-  }
-
   const int rank = env_int({"MILLSIM_SWEEP_RANK", "OMPI_COMM_WORLD_RANK", "PMI_RANK"}, 0);
   const int size = env_int({"MILLSIM_SWEEP_SIZE", "OMPI_COMM_WORLD_SIZE", "PMI_SIZE"}, 1);
   if (size < 1 || rank < 0 || rank >= size) throw std::runtime_error("bad rank/size from the environment");
+
+  // Only rank 0 writes the identity file (two ranks writing it at once would race on the
+  // same temporary file); the others wait for it, then every rank compares.
+  const fs::path idfile = fs::path(dir) / "sweep.txt";
+  if (rank == 0 && !fs::exists(idfile)) io::write_text_atomic(idfile.string(), ident.str());
+  for (const auto w0 = std::chrono::steady_clock::now(); !fs::exists(idfile);) {
+    if (wait_timeout > 0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count() > wait_timeout)
+      throw std::runtime_error("rank 0 did not create " + idfile.string() + " within --wait-timeout");
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  if (read_file(idfile) != ident.str())
+    throw std::runtime_error(dir + " holds a different sweep (see " + idfile.string() + "); use another --dir");
   std::string token = env("MILLSIM_SWEEP_TOKEN");
   if (token.empty()) token = env("PMIX_NAMESPACE");
   if (token.empty()) token = env("OMPI_MCA_ess_base_jobid");
