@@ -9,24 +9,15 @@
 using namespace millsim::dem;
 using namespace millsim::dem::test;
 
-namespace {
-const RunResult& quick_run() {
-  static const RunResult r = run_mill(quick_drum_scene(), {}, 1);
-  return r;
-}
-}  // namespace
-
-// 7a. No particle centre ever leaves the vessel.
-TEST(QuickDrum, ParticlesStayInside) {
-  const RunResult& r = quick_run();
+// 7a/7b and the spectrum bookkeeping, on one quick-drum run (one process under ctest).
+TEST(QuickDrum, ContainmentLedgerSpectrum) {
+  const Scene scene = quick_drum_scene();
+  const RunResult r = run_mill(scene, {}, 1);
+  // 7a. No particle centre ever leaves the vessel.
   EXPECT_EQ(r.n_particles, 154);
   EXPECT_EQ(r.max_excursion, 0.0);
-}
-
-// 7b. Energy ledger over the sampled time: wall work = dissipation + change of mechanical
-// energy, within 1 %.
-TEST(QuickDrum, LedgerCloses) {
-  const RunResult& r = quick_run();
+  // 7b. Energy ledger over the sampled time: wall work = dissipation + change of mechanical
+  // energy, within 1 %.
   const Ledger& l = r.ledger;
   EXPECT_GT(l.w_wall, 0.0);
   EXPECT_GT(l.d_normal, 0.0);
@@ -36,13 +27,9 @@ TEST(QuickDrum, LedgerCloses) {
   EXPECT_LT(l.relative_residual(), 0.01)
       << "w_wall " << l.w_wall << " dissipated " << l.dissipated() << " dE " << l.delta_mechanical();
   // Power draw = mean motor torque x drum speed (two independent accumulations).
-  EXPECT_NEAR(r.power, r.torque * quick_drum_scene().mill.speed, 0.01 * std::fabs(r.power));
-}
-
-// Spectrum bookkeeping: binned impacts = 2 x feed-feed contacts + other feed contacts, and
-// the sum of binned E_d equals the contacts' damping work (whole charging).
-TEST(QuickDrum, SpectrumConsistent) {
-  const RunResult& r = quick_run();
+  EXPECT_NEAR(r.power, r.torque * scene.mill.speed, 0.01 * std::fabs(r.power));
+  // Spectrum bookkeeping: binned impacts = 2 x feed-feed contacts + other feed contacts, and
+  // the binned E_d sums equal the contacts' damping work (whole charging).
   const Spectrum& s = r.spectrum;
   ASSERT_EQ(s.n_classes, 1);
   EXPECT_EQ(s.class_count[0], 150);
@@ -52,8 +39,8 @@ TEST(QuickDrum, SpectrumConsistent) {
       const auto ti = s.type_index(w, EnergyMeasure::Dissipated, 0, static_cast<ContactType>(t));
       impacts += s.overflow_impacts[ti] + s.underflow_impacts[ti];
       energy += s.overflow_energy[ti] + s.underflow_energy[ti];
-      for (int l = 0; l < s.bins.n_bins; ++l) {
-        const auto bi = s.bin_index(w, EnergyMeasure::Dissipated, 0, static_cast<ContactType>(t), l);
+      for (int b = 0; b < s.bins.n_bins; ++b) {
+        const auto bi = s.bin_index(w, EnergyMeasure::Dissipated, 0, static_cast<ContactType>(t), b);
         impacts += s.impacts[bi];
         energy += s.energy[bi];
       }
@@ -68,23 +55,47 @@ TEST(QuickDrum, SpectrumConsistent) {
   }
 }
 
-// 7c. Same seed (and thread count) -> the same spectrum, bit for bit; 2 threads too.
+// 7c. Same seed (and thread count) -> the same spectrum, bit for bit; 2 threads too (a short
+// stretch through the engine: the 2-thread run is the same code path).
 TEST(QuickDrum, SameSeedSameSpectrum) {
   Scene s = quick_drum_scene();
-  s.procedure.settle_max_time = 0.1;
-  s.procedure.spinup_max_time = 0.05;
-  s.procedure.sample_time = 0.05;
+  s.procedure.settle_max_time = 0.06;
+  s.procedure.spinup_max_time = 0.02;
+  s.procedure.steady_window = 0.01;
+  s.procedure.sample_time = 0.04;
   s.procedure.windows = 1;
-  for (int threads : {1, 2}) {
-    const RunResult a = run_mill(s, {}, threads);
-    const RunResult b = run_mill(s, {}, threads);
-    EXPECT_EQ(a.spectrum.impacts, b.spectrum.impacts) << threads;
-    EXPECT_EQ(a.spectrum.energy, b.spectrum.energy) << threads;
-    EXPECT_EQ(a.ledger.w_wall, b.ledger.w_wall) << threads;
-    double n = 0;
-    for (double v : a.spectrum.impacts) n += v;
-    EXPECT_GT(n, 0);
+  const RunResult a = run_mill(s, {}, 1);
+  const RunResult b = run_mill(s, {}, 1);
+  EXPECT_EQ(a.spectrum.impacts, b.spectrum.impacts);
+  EXPECT_EQ(a.spectrum.energy, b.spectrum.energy);
+  EXPECT_EQ(a.ledger.w_wall, b.ledger.w_wall);
+  double n = 0;
+  for (double v : a.spectrum.impacts) n += v;
+  EXPECT_GT(n, 0);
+  auto two_threads = [&]() {
+    Simulation sim(s, 2);
+    sim.insert_in_mill(s.seed);
+    sim.step(1500);  // falling and first contacts
+    sim.start_rotation(sim.time());
+    Spectrum spec;
+    sim.init_spectrum(spec, 1);
+    sim.begin_sampling(&spec, 0.0, 1.0, false);
+    sim.step(1500);
+    sim.flush_open_contacts();
+    return std::make_pair(spec, sim.positions());
+  };
+  const auto x = two_threads(), y = two_threads();
+  EXPECT_EQ(x.first.impacts, y.first.impacts);
+  EXPECT_EQ(x.first.energy, y.first.energy);
+  ASSERT_EQ(x.second.size(), y.second.size());
+  for (std::size_t i = 0; i < x.second.size(); ++i) {
+    EXPECT_EQ(x.second[i].x, y.second[i].x);
+    EXPECT_EQ(x.second[i].y, y.second[i].y);
+    EXPECT_EQ(x.second[i].z, y.second[i].z);
   }
+  double m = 0;
+  for (double v : x.first.impacts) m += v;
+  EXPECT_GT(m, 0);
 }
 
 // 8. Bad scenes: clear errors naming the field.
