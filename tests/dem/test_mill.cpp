@@ -147,3 +147,19 @@ TEST(BadScene, NegativeRadiusRestitutionDtEffect) {
     EXPECT_NE(std::string(e.what()).find("magnetism"), std::string::npos);
   }
 }
+
+// Lifter bars (rotating analytic boxes): containment and the ledger still close.
+TEST(QuickDrum, LiftersContainmentAndLedger) {
+  Scene s = quick_drum_scene();
+  s.effects.lifters = true;
+  s.mill.lifters = {4, 0.004, 0.003};
+  s.procedure.settle_max_time = 0.1;
+  s.procedure.spinup_max_time = 0.15;
+  s.procedure.steady_window = 0.05;
+  s.procedure.sample_time = 0.15;
+  s.procedure.windows = 1;
+  const RunResult r = run_mill(s, {}, 1);
+  EXPECT_EQ(r.max_excursion, 0.0);
+  EXPECT_GT(r.ledger.w_wall, 0.0);
+  EXPECT_LT(r.ledger.relative_residual(), 0.01);
+}
