@@ -54,13 +54,13 @@ def loadavg():
         return float(f.read().split()[0])
 
 
-def run_timed(argv, cwd, out_path, timeout=None):
+def run_timed(argv, cwd, out_path, timeout=None, env=None):
     """Run argv under /usr/bin/time -v; returns (rc, wall_s, maxrss_kib, user_s, sys_s)."""
     tfile = out_path + ".time"
     full = ["/usr/bin/time", "-v", "-o", tfile] + argv
     t0 = time.monotonic()
     with open(out_path, "w") as out:
-        rc = subprocess.call(full, cwd=cwd, stdout=out, stderr=subprocess.STDOUT, timeout=timeout)
+        rc = subprocess.call(full, cwd=cwd, stdout=out, stderr=subprocess.STDOUT, timeout=timeout, env=env)
     wall = time.monotonic() - t0
     rss = user = sys_ = float("nan")
     if os.path.exists(tfile):
