@@ -35,7 +35,10 @@ Ledger ledger_between(const EnergyTotals& a, const MechanicalEnergy& ma, const E
   return l;
 }
 
-RunResult run_mill(const Scene& scene, const RunHooks& hooks, int threads) {
+// The procedure is a resumable state machine (MillProgress, dem/state.hpp): every loop
+// position lives in P, and between step chunks the guards run and a checkpoint may be taken,
+// so a run resumed from a checkpoint replays the same chunk boundaries (bit-identical).
+RunResult run_mill(const Scene& scene, const RunHooks& hooks, int threads, const MillCheckpoint* resume) {
   if (!scene.mill.enabled) throw SceneError("mill", "a mill run needs [dem.mill]");
   RunResult res;
   Simulation sim(scene, threads);
@@ -44,91 +47,162 @@ RunResult run_mill(const Scene& scene, const RunHooks& hooks, int threads) {
   const auto& pr = scene.procedure;
   auto say = [&](const std::string& s) { if (hooks.progress) hooks.progress(s); };
 
-  double t0 = now();
-  sim.insert_in_mill(scene.seed);
-  res.n_particles = static_cast<std::int64_t>(sim.size());
-  res.wall.insert = now() - t0;
+  MillProgress P;
+  double tw = now();
+  if (resume != nullptr) {
+    P = resume->progress;
+    sim.import_state(resume->sim, P.phase == MillPhase::Sample ? &P.spectrum : nullptr);
+    say("resumed at t = " + std::to_string(sim.time()) + " s (step " + std::to_string(sim.steps_done()) + ")");
+  } else {
+    sim.insert_in_mill(scene.seed);
+    P.n_particles = static_cast<std::int64_t>(sim.size());
+    P.wall_insert = now() - tw;
+    tw = now();
+    P.s0 = sim.steps_done();
+  }
+  // Wall-clock time of the current phase so far.
+  auto tick = [&]() {
+    const double t1 = now();
+    double& w = P.phase == MillPhase::Settle ? P.wall_settle
+                : P.phase == MillPhase::Spinup ? P.wall_spinup : P.wall_sample;
+    w += t1 - tw;
+    tw = t1;
+  };
+  // Between step chunks: guards, then a checkpoint if asked for (or stopping), then stop.
+  auto boundary = [&]() {
+    if (hooks.guards) {
+      Fault f;
+      if (sim.find_fault(hooks.limits, f)) throw NumericalFault(f);
+    }
+    const bool stop = hooks.stop_requested && hooks.stop_requested();
+    if (hooks.checkpoint && (stop || (hooks.should_checkpoint && hooks.should_checkpoint()))) {
+      tick();
+      MillCheckpoint c;
+      sim.export_state(c.sim);
+      c.progress = P;
+      hooks.checkpoint(c);
+    }
+    if (stop) throw RunStopped("stopped on request", sim.time(), sim.steps_done());
+  };
 
   // Settle at rest (no rotation).
-  t0 = now();
   const std::int64_t chunk = steps_for(0.01, sim.dt());
-  std::int64_t s0 = sim.steps_done();
-  while (sim.time() < pr.settle_max_time) {
-    sim.step(chunk);
-    if (sim.time() >= 0.05 && sim.mean_speed() < pr.settle_speed) { res.settled = true; break; }
+  if (P.phase == MillPhase::Settle) {
+    while (sim.time() < pr.settle_max_time) {
+      sim.step(chunk);
+      if (sim.time() >= 0.05 && sim.mean_speed() < pr.settle_speed) { P.settled = true; break; }
+      boundary();
+    }
+    P.t_settled = sim.time();
+    P.steps_settle = sim.steps_done() - P.s0;
+    tick();
+    say("settled at t = " + std::to_string(sim.time()) + " s");
+    P.phase = MillPhase::Spinup;
+    P.s0 = sim.steps_done();
+    P.trot = sim.time();
+    sim.start_rotation(P.trot);
+    P.prev = -1;
+    P.win_sum = 0;
+    P.win_n = P.win_k = 0;
   }
-  res.t_settled = sim.time();
-  res.steps_settle = sim.steps_done() - s0;
-  res.wall.settle = now() - t0;
-  say("settled at t = " + std::to_string(sim.time()) + " s");
 
   // Spin up to a steady state: windowed mean particle speed, consecutive windows within the
   // relative tolerance, after the start-up ramp.
-  t0 = now();
-  s0 = sim.steps_done();
-  const double trot = sim.time();
-  sim.start_rotation(trot);
-  const std::int64_t wsteps = steps_for(pr.steady_window, sim.dt());
-  const std::int64_t every = std::max<std::int64_t>(1, wsteps / 50);
-  double prev = -1;
-  while (sim.time() - trot < pr.spinup_max_time) {
-    double sum = 0;
-    int n = 0;
-    for (std::int64_t k = 0; k < wsteps; k += every) {
-      sim.step(std::min(every, wsteps - k));
-      sum += sim.mean_speed();
-      ++n;
+  if (P.phase == MillPhase::Spinup) {
+    const std::int64_t wsteps = steps_for(pr.steady_window, sim.dt());
+    const std::int64_t every = std::max<std::int64_t>(1, wsteps / 50);
+    // A window started before a checkpoint is finished after it (the time test is made at
+    // the start of a window only).
+    while (P.win_k > 0 || sim.time() - P.trot < pr.spinup_max_time) {
+      while (P.win_k < wsteps) {
+        const std::int64_t n = std::min(every, wsteps - P.win_k);
+        sim.step(n);
+        P.win_sum += sim.mean_speed();
+        ++P.win_n;
+        P.win_k += n;
+        if (P.win_k < wsteps) boundary();
+      }
+      const double m = P.win_sum / static_cast<double>(P.win_n);
+      P.win_sum = 0;
+      P.win_n = P.win_k = 0;
+      P.window_speed_time.push_back(sim.time());
+      P.window_speed.push_back(m);
+      P.steady_speed = m;
+      const bool ramp_done = sim.time() - P.trot >= scene.mill.ramp_time + pr.steady_window;
+      if (ramp_done && P.prev > 0 && std::fabs(m - P.prev) <= pr.steady_tolerance * m) {
+        P.steady = true;
+        break;
+      }
+      P.prev = m;
+      boundary();
     }
-    const double m = sum / n;
-    res.window_speed_time.push_back(sim.time());
-    res.window_speed.push_back(m);
-    res.steady_speed = m;
-    const bool ramp_done = sim.time() - trot >= scene.mill.ramp_time + pr.steady_window;
-    if (ramp_done && prev > 0 && std::fabs(m - prev) <= pr.steady_tolerance * m) {
-      res.steady = true;
-      break;
-    }
-    prev = m;
+    P.t_steady = sim.time();
+    P.steps_spinup = sim.steps_done() - P.s0;
+    tick();
+    say("steady at t = " + std::to_string(sim.time()) + " s, mean speed " + std::to_string(P.steady_speed) + " m/s");
+    P.phase = MillPhase::Sample;
+    P.s0 = sim.steps_done();
+    sim.init_spectrum(P.spectrum, pr.windows);
+    const double wl = pr.sample_time / pr.windows;
+    for (int w = 0; w < pr.windows; ++w) P.spectrum.window_time[w] = wl;
+    P.ts = sim.time();
+    sim.begin_sampling(&P.spectrum, P.ts, wl > 0 ? wl : 1.0, scene.effects.raw_events);
+    const EnergyTotals ea = sim.energy();
+    const MechanicalEnergy ma = sim.mechanical_energy();
+    P.ea_w_wall = ea.w_wall;
+    P.ea_d_normal = ea.d_normal;
+    P.ea_d_tangential = ea.d_tangential;
+    P.ea_d_sliding = ea.d_sliding;
+    P.ea_d_rolling = ea.d_rolling;
+    P.ma_kinetic = ma.kinetic;
+    P.ma_potential = ma.potential;
+    P.ma_elastic = ma.elastic;
+    P.tq0 = sim.torque_integral();
+    P.done = 0;
+    P.next_snap = -1;
   }
-  res.t_steady = sim.time();
-  res.steps_spinup = sim.steps_done() - s0;
-  res.wall.spinup = now() - t0;
-  say("steady at t = " + std::to_string(sim.time()) + " s, mean speed " + std::to_string(res.steady_speed) + " m/s");
 
   // Sample.
-  t0 = now();
-  s0 = sim.steps_done();
-  sim.init_spectrum(res.spectrum, pr.windows);
-  const double wl = pr.sample_time / pr.windows;
-  for (int w = 0; w < pr.windows; ++w) res.spectrum.window_time[w] = wl;
-  const double ts = sim.time();
-  sim.begin_sampling(&res.spectrum, ts, wl > 0 ? wl : 1.0, scene.effects.raw_events);
-  const EnergyTotals ea = sim.energy();
-  const MechanicalEnergy ma = sim.mechanical_energy();
-  const double tq0 = sim.torque_integral();
   const bool snaps = scene.effects.snapshots && pr.snapshot_interval > 0 && hooks.snapshot;
-  if (snaps) hooks.snapshot(sim, "sample");
   const std::int64_t total = pr.sample_time > 0 ? steps_for(pr.sample_time, sim.dt()) : 0;
   const std::int64_t snap_steps = snaps ? steps_for(pr.snapshot_interval, sim.dt()) : total;
   const std::int64_t pchunk = std::max<std::int64_t>(1, std::min(snap_steps, steps_for(0.1, sim.dt())));
-  std::int64_t done = 0, next_snap = snap_steps;
-  while (done < total) {
-    const std::int64_t n = std::min(pchunk, total - done);
+  if (P.next_snap < 0) {  // start of sampling (not a resumed one)
+    if (snaps) hooks.snapshot(sim, "sample");
+    P.next_snap = snap_steps;
+  }
+  while (P.done < total) {
+    const std::int64_t n = std::min(pchunk, total - P.done);
     sim.step(n);
-    done += n;
-    if (snaps && done >= next_snap) { hooks.snapshot(sim, "sample"); next_snap += snap_steps; }
-    if (hooks.progress && done % steps_for(1.0, sim.dt()) < n) say("sampled " + std::to_string(sim.time() - ts) + " s");
+    P.done += n;
+    if (snaps && P.done >= P.next_snap) { hooks.snapshot(sim, "sample"); P.next_snap += snap_steps; }
+    if (hooks.progress && P.done % steps_for(1.0, sim.dt()) < n) say("sampled " + std::to_string(sim.time() - P.ts) + " s");
+    if (P.done < total) boundary();
   }
   sim.flush_open_contacts();
   sim.end_sampling();
+  const EnergyTotals ea{P.ea_w_wall, P.ea_d_normal, P.ea_d_tangential, P.ea_d_sliding, P.ea_d_rolling};
+  const MechanicalEnergy ma{P.ma_kinetic, P.ma_potential, P.ma_elastic};
   res.ledger = ledger_between(ea, ma, sim.energy(), sim.mechanical_energy());
-  res.steps_sample = sim.steps_done() - s0;
-  res.wall.sample = now() - t0;
-  const double tsamp = sim.time() - ts;
+  res.steps_sample = sim.steps_done() - P.s0;
+  tick();
+  const double tsamp = sim.time() - P.ts;
   if (tsamp > 0) {
     res.power = res.ledger.w_wall / tsamp;
-    res.torque = (sim.torque_integral() - tq0) / tsamp;
+    res.torque = (sim.torque_integral() - P.tq0) / tsamp;
   }
+  res.spectrum = std::move(P.spectrum);
+  res.n_particles = P.n_particles;
+  res.settled = P.settled;
+  res.steady = P.steady;
+  res.t_settled = P.t_settled;
+  res.t_steady = P.t_steady;
+  res.steady_speed = P.steady_speed;
+  res.window_speed_time = std::move(P.window_speed_time);
+  res.window_speed = std::move(P.window_speed);
+  res.steps_settle = P.steps_settle;
+  res.steps_spinup = P.steps_spinup;
+  res.wall = PhaseTiming{P.wall_insert, P.wall_settle, P.wall_spinup, P.wall_sample};
   res.particle_steps_per_s = res.wall.sample > 0
       ? static_cast<double>(res.steps_sample) * static_cast<double>(sim.size()) / res.wall.sample : 0;
   res.t_end = sim.time();

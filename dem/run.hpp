@@ -10,6 +10,7 @@
 #include "dem/scene.hpp"
 #include "dem/simulation.hpp"
 #include "dem/spectrum.hpp"
+#include "dem/state.hpp"
 
 namespace millsim::dem {
 
@@ -58,10 +59,22 @@ struct RunHooks {
   std::function<void(const Simulation&, const std::string&)> snapshot;
   // Progress lines (phase, simulated time) for a terminal.
   std::function<void(const std::string&)> progress;
+  // Checkpoints and stops (issue 6; dem/state.hpp), all polled between step chunks:
+  // should_checkpoint() true -> checkpoint(state) gets the full state at that chunk boundary;
+  // stop_requested() true -> a final checkpoint(state), then RunStopped is thrown.
+  std::function<bool()> should_checkpoint;
+  std::function<void(const MillCheckpoint&)> checkpoint;
+  std::function<bool()> stop_requested;
+  // Numerical guards (Simulation::find_fault) once per step chunk; a fault throws
+  // NumericalFault before any checkpoint of the bad state is taken.
+  bool guards = true;
+  FaultLimits limits;
 };
 
-// Whole mill procedure of science.md §5.
-RunResult run_mill(const Scene& scene, const RunHooks& hooks = {}, int threads = 0);
+// Whole mill procedure of science.md §5. resume: continue from a checkpoint taken by
+// RunHooks::checkpoint for the same scene (same thread count: bit-identical result).
+RunResult run_mill(const Scene& scene, const RunHooks& hooks = {}, int threads = 0,
+                   const MillCheckpoint* resume = nullptr);
 
 // Single-impact scenes: bodies launched at t = 0 (after an optional settled bed).
 struct ImpactBody {

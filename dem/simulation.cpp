@@ -414,6 +414,29 @@ void Simulation::rebuild() {
   for (std::size_t i = 0; i < N; ++i)
     if (rad_[i] <= rsplit) rsmall = std::max(rsmall, rad_[i]);
   double h = 2.0 * rsmall + skin_;
+  {
+    // Guard (issue 6, dem/state.hpp): a non-finite or runaway position would make the grid
+    // below invalid. Keep the current list (the positions are garbage anyway); the guard of
+    // the step chunk (find_fault, called by run_mill) stops the run at the chunk's end.
+    const double lim = 1e8 * h;
+    if (!(hi.x - lo.x < lim && hi.y - lo.y < lim && hi.z - lo.z < lim)) {
+      runaway_ = true;
+      if (row_.size() != N + 1 || row_split_.size() != static_cast<std::size_t>(nthreads_) + 1) {
+        row_.assign(N + 1, 0);
+        nbr_.clear();
+        hist_.clear();
+        tflag_.clear();
+        lhist_.clear();
+        row_split_.assign(nthreads_ + 1, static_cast<int>(N));
+        row_split_[0] = 0;
+        part_split_.resize(nthreads_ + 1);
+        for (int q = 0; q <= nthreads_; ++q) part_split_[q] = static_cast<int>(N * q / nthreads_);
+      }
+      xref_ = pos_;
+      list_valid_ = true;
+      return;
+    }
+  }
   int nx, ny, nz;
   for (;;) {
     nx = static_cast<int>((hi.x - lo.x) / h) + 1;

@@ -14,6 +14,7 @@
 #include "dem/contact.hpp"
 #include "dem/scene.hpp"
 #include "dem/spectrum.hpp"
+#include "dem/state.hpp"
 #include "dem/vec3.hpp"
 
 namespace millsim::dem {
@@ -119,6 +120,18 @@ class Simulation {
   // Fill a spectrum's class tables (size, mass, count) for this scene.
   void init_spectrum(Spectrum& spec, int windows) const;
 
+  // Checkpoints (dem/state.hpp; defined in dem/state.cpp). Call between step() calls.
+  // import_state: into a Simulation made from the same scene; spec receives the events of a
+  // state that was sampling (begin_sampling with the saved window). Same thread count: the
+  // run continues bit for bit.
+  void export_state(SimulationState& s) const;
+  void import_state(const SimulationState& s, Spectrum* spec = nullptr);
+  // Numerical guards (dem/state.hpp): true and the fault (with a hint) if a position, velocity
+  // or force is not finite, a particle centre left the vessel, or a contact overlaps more than
+  // lim.max_overlap_fraction of the smaller radius. Otherwise false, out.value = the largest
+  // overlap fraction now. O(particles + list entries): call once per step chunk.
+  bool find_fault(const FaultLimits& lim, Fault& out) const;
+
  private:
   template <class F> void run_steps(std::int64_t n);
   template <class F> void pair_forces(int tid, double t);
@@ -185,6 +198,7 @@ class Simulation {
   std::vector<double> raw_rows_;
   std::int64_t logged_ = 0, dropped_early_ = 0;
   bool compliance_ = false;
+  bool runaway_ = false;  // a rebuild met non-finite or runaway positions (dem/state.cpp guard)
 };
 
 }  // namespace millsim::dem

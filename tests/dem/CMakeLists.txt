@@ -3,6 +3,12 @@ millsim_target_defaults(test_dem)
 target_link_libraries(test_dem PRIVATE millsim_dem GTest::gtest_main)
 gtest_discover_tests(test_dem PROPERTIES LABELS "dem")
 
+# Issue 6 faults: restart equality, resumed run_mill, numerical guards.
+add_executable(test_dem_faults test_faults.cpp)
+millsim_target_defaults(test_dem_faults)
+target_link_libraries(test_dem_faults PRIVATE millsim_dem GTest::gtest_main)
+gtest_discover_tests(test_dem_faults PROPERTIES LABELS "dem")
+
 # Case readers and the millsim program (only in the full tree).
 if(TARGET millsim_io AND TARGET millsim)
   add_executable(test_dem_case test_dem_case.cpp)

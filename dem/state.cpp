@@ -1,0 +1,236 @@
+// Simulation::export_state / import_state (checkpoints) and Simulation::find_fault (numerical
+// guards), dem/state.hpp. Kept out of simulation.cpp: they touch every member but no hot loop.
+#include "dem/state.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "dem/simulation.hpp"
+
+namespace millsim::dem {
+
+void Simulation::export_state(SimulationState& s) const {
+  s.threads = nthreads_;
+  s.nslots = nslots_;
+  s.t = t_;
+  s.dt = dt_;
+  s.t_rebuild = t_rebuild_;
+  s.steps = steps_;
+  s.rebuilds = rebuilds_;
+  s.rotating = rotating_;
+  s.t_rot0 = t_rot0_;
+  s.phi = phi_;
+  s.w_wall = energy_.w_wall;
+  s.d_normal = energy_.d_normal;
+  s.d_tangential = energy_.d_tangential;
+  s.d_sliding = energy_.d_sliding;
+  s.d_rolling = energy_.d_rolling;
+  s.torque_int = torque_int_;
+  s.max_excursion = max_excursion_;
+  for (const double e : texc_) s.max_excursion = std::max(s.max_excursion, e);
+  s.collect_all = collect_all_;
+  s.sampling = sampling_;
+  s.raw = raw_;
+  s.t_sample0 = t_sample0_;
+  s.window_len = window_len_;
+  s.logged = logged_;
+  s.dropped_early = dropped_early_;
+  s.raw_rows = raw_rows_;
+  s.forces_valid = forces_valid_;
+  s.list_valid = list_valid_;
+  s.pos = pos_;
+  s.vel = vel_;
+  s.omg = omg_;
+  s.frc = frc_;
+  s.trq = trq_;
+  s.xref = xref_;
+  s.roll = roll_;
+  s.spc = spc_;
+  s.id = id_;
+  s.whist = whist_;
+  s.wlog = wlog_;
+  s.wmask = wmask_;
+  s.row = row_;
+  s.nbr = nbr_;
+  s.hist = hist_;
+  s.tflag = tflag_;
+  s.lhist = lhist_;
+  s.row_split = row_split_;
+  s.part_split = part_split_;
+}
+
+void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
+  auto bad = [](const std::string& what) { throw SceneError("", "checkpoint does not fit this scene: " + what); };
+  const std::size_t N = s.pos.size();
+  if (s.nslots != nslots_) bad("wall slots per particle differ");
+  if (s.dt != dt_) bad("time step differs");
+  if (s.vel.size() != N || s.omg.size() != N || s.frc.size() != N || s.trq.size() != N ||
+      s.xref.size() != N || s.roll.size() != N || s.spc.size() != N || s.id.size() != N ||
+      s.wmask.size() != N || s.whist.size() != N * nslots_ || s.wlog.size() != N * nslots_)
+    bad("particle arrays of different lengths");
+  if (s.list_valid) {
+    if (s.row.size() != N + 1 || s.hist.size() != s.nbr.size() || s.tflag.size() != s.nbr.size() ||
+        (!s.lhist.empty() && s.lhist.size() != s.nbr.size()) ||
+        s.row.back() != static_cast<std::int32_t>(s.nbr.size()))
+      bad("neighbour list arrays of different lengths");
+    for (const auto j : s.nbr)
+      if (j < 0 || static_cast<std::size_t>(j) >= N) bad("neighbour index out of range");
+  }
+  for (const auto sp : s.spc)
+    if (sp < 0 || sp >= ns_) bad("species index out of range");
+  if (s.sampling && spec == nullptr) bad("it was sampling; a spectrum is needed");
+  runaway_ = false;
+  t_ = s.t;
+  t_rebuild_ = s.t_rebuild;
+  steps_ = s.steps;
+  rebuilds_ = s.rebuilds;
+  rotating_ = s.rotating;
+  t_rot0_ = s.t_rot0;
+  phi_ = s.phi;
+  energy_ = EnergyTotals{s.w_wall, s.d_normal, s.d_tangential, s.d_sliding, s.d_rolling};
+  torque_int_ = s.torque_int;
+  max_excursion_ = s.max_excursion;
+  collect_all_ = s.collect_all;
+  logged_ = s.logged;
+  dropped_early_ = s.dropped_early;
+  raw_rows_ = s.raw_rows;
+  events_.clear();
+  pos_ = s.pos;
+  vel_ = s.vel;
+  omg_ = s.omg;
+  frc_ = s.frc;
+  trq_ = s.trq;
+  xref_ = s.xref;
+  roll_ = s.roll;
+  spc_ = s.spc;
+  id_ = s.id;
+  whist_ = s.whist;
+  wlog_ = s.wlog;
+  wmask_ = s.wmask;
+  // Per-species constants from the scene (the same expressions as add_particle).
+  rad_.resize(N);
+  mass_.resize(N);
+  inertia_.resize(N);
+  invm_.resize(N);
+  invi_.resize(N);
+  for (std::size_t i = 0; i < N; ++i) {
+    const int sp = spc_[i];
+    rad_[i] = scene_.species[sp].radius;
+    mass_[i] = spmass_[sp];
+    inertia_[i] = spinertia_[sp];
+    invm_[i] = 1.0 / spmass_[sp];
+    invi_[i] = 1.0 / spinertia_[sp];
+  }
+  row_ = s.row;
+  nbr_ = s.nbr;
+  hist_ = s.hist;
+  tflag_ = s.tflag;
+  lhist_ = s.lhist;
+  const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
+  if (logging && lhist_.size() != nbr_.size()) lhist_.resize(nbr_.size());
+  row_split_ = s.row_split;
+  part_split_ = s.part_split;
+  for (int q = 0; q < nthreads_; ++q) {
+    acc_[q] = EnergyAcc{};
+    tev_[q].clear();
+    tdisp_[q] = texc_[q] = troll_[q] = 0.0;
+    if (q > 0) { fbuf_[q].assign(N, Vec3{}); tbuf_[q].assign(N, Vec3{}); rbuf_[q].assign(N, 0.0); }
+  }
+  forces_valid_ = s.forces_valid;
+  // The saved list is used as it is (same summation order). With another thread count the
+  // partition differs: the next step rebuilds (history is carried by particle ids), so the run
+  // continues correctly but not bit for bit.
+  const bool partition_ok = s.threads == nthreads_ &&
+                            row_split_.size() == static_cast<std::size_t>(nthreads_) + 1 &&
+                            part_split_.size() == static_cast<std::size_t>(nthreads_) + 1;
+  list_valid_ = s.list_valid && partition_ok;
+  if (spec != nullptr && s.sampling) begin_sampling(spec, s.t_sample0, s.window_len, s.raw);
+  else sampling_ = false;
+}
+
+bool Simulation::find_fault(const FaultLimits& lim, Fault& out) const {
+  const std::size_t N = pos_.size();
+  out = Fault{};
+  out.step = steps_;
+  out.time = t_;
+  const double tr = min_rayleigh_time(scene_);
+  const double frac_now = dt_ / tr;
+  std::ostringstream hint;
+  const double sug = std::min(0.5 * frac_now, 0.2);  // half the step, at most the default 0.2
+  hint << "time step too large? dt = " << dt_ << " s = " << frac_now << " of the Rayleigh time; try ";
+  if (scene_.dt > 0) hint << "dem.dt <= " << sug * tr << " s";
+  else hint << "dem.dt_rayleigh_fraction <= " << sug;
+  auto finite = [](const Vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); };
+  std::ostringstream w;
+  for (std::size_t i = 0; i < N; ++i)
+    if (!finite(pos_[i]) || !finite(vel_[i]) || !finite(omg_[i]) || !finite(frc_[i]) || !finite(trq_[i])) {
+      std::size_t bad = 0;
+      for (std::size_t k = i; k < N; ++k)
+        bad += (!finite(pos_[k]) || !finite(vel_[k]) || !finite(omg_[k]) || !finite(frc_[k]) || !finite(trq_[k])) ? 1 : 0;
+      out.kind = Fault::Kind::NotFinite;
+      out.id_a = id_[i];
+      w << "non-finite position, velocity or force of particle " << id_[i] << " (and " << bad - 1
+        << " more) at step " << steps_ << " (t = " << t_ << " s); " << hint.str();
+      out.what = w.str();
+      return true;
+    }
+  if (runaway_) {
+    out.kind = Fault::Kind::NotFinite;
+    w << "particle positions ran away (the neighbour grid could not be built) before step " << steps_
+      << " (t = " << t_ << " s); " << hint.str();
+    out.what = w.str();
+    return true;
+  }
+  double worst = 0;
+  std::int32_t wa = -1, wb = -1;
+  if (scene_.mill.enabled) {
+    const double R = scene_.mill.radius, hl = 0.5 * scene_.mill.length;
+    for (std::size_t i = 0; i < N; ++i) {
+      const Vec3& x = pos_[i];
+      const double rxy = std::sqrt(x.x * x.x + x.y * x.y);
+      const double exc = std::max(rxy - R, std::fabs(x.z) - hl);
+      if (exc > 0) {
+        out.kind = Fault::Kind::LeftVessel;
+        out.id_a = id_[i];
+        out.value = exc / rad_[i];
+        w << "particle " << id_[i] << " left the vessel at step " << steps_ << " (t = " << t_
+          << " s): its centre is " << exc << " m outside the " << (rxy - R >= std::fabs(x.z) - hl ? "shell" : "end cap")
+          << "; " << hint.str() << " (it passed through the wall)";
+        out.what = w.str();
+        return true;
+      }
+      const double rr = rad_[i];
+      const double shell = (rxy + rr - R) / rr, cap = (std::fabs(x.z) + rr - hl) / rr;
+      const double f = std::max(shell, cap);
+      if (f > worst) { worst = f; wa = id_[i]; wb = -1 - (shell >= cap ? kSlotShell : (x.z < 0 ? kSlotCapLo : kSlotCapHi)); }
+    }
+  }
+  if (list_valid_ && row_.size() == N + 1)
+    for (std::size_t i = 0; i < N; ++i)
+      for (int k = row_[i]; k < row_[i + 1]; ++k) {
+        if (!tflag_[k]) continue;
+        const std::size_t j = static_cast<std::size_t>(nbr_[k]);
+        const double d = norm(pos_[i] - pos_[j]);
+        const double f = (rad_[i] + rad_[j] - d) / std::min(rad_[i], rad_[j]);
+        if (f > worst) { worst = f; wa = id_[i]; wb = id_[j]; }
+      }
+  out.value = worst;
+  if (worst > lim.max_overlap_fraction) {
+    out.kind = Fault::Kind::Overlap;
+    out.id_a = wa;
+    out.id_b = wb;
+    w << "overlap of " << worst << " of the radius (limit " << lim.max_overlap_fraction
+      << ", dem.guards.max_overlap_fraction) between particle " << wa << " and ";
+    if (wb >= 0) w << "particle " << wb;
+    else w << (wb == -1 - kSlotShell ? "the shell" : "an end cap");
+    w << " at step " << steps_ << " (t = " << t_ << " s); " << hint.str()
+      << ", or stiffer materials (dem.materials.*.shear_modulus) for impacts this fast";
+    out.what = w.str();
+    return true;
+  }
+  return false;
+}
+
+}  // namespace millsim::dem

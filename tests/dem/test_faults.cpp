@@ -1,0 +1,286 @@
+// Issue 6, "Faults" (library level): restart equality (a run cut at a step chunk, its state
+// exported and imported into a fresh Simulation, equals the uninterrupted run bit for bit),
+// run_mill resumed from checkpoints taken in each phase equals the uninterrupted run, and the
+// numerical guards find planted faults (overlap, escape, NaN) with the right particle ids.
+// The process-level tests (SIGTERM, SIGKILL, --resume) are in tests/apps/test_faults.cpp.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "dem/run.hpp"
+#include "dem/state.hpp"
+#include "tests/dem/dem_test_util.hpp"
+
+using namespace millsim::dem;
+using namespace millsim::dem::test;
+
+namespace {
+
+// The quick drum with shorter phases (a test of a few seconds).
+Scene short_drum() {
+  Scene s = quick_drum_scene();
+  s.procedure.settle_max_time = 0.15;
+  s.procedure.spinup_max_time = 0.2;
+  s.procedure.steady_window = 0.05;
+  s.procedure.sample_time = 0.15;
+  s.procedure.windows = 3;
+  return s;
+}
+
+void expect_same_vectors(const std::vector<Vec3>& a, const std::vector<Vec3>& b, const char* what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
+  std::size_t diff = 0;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    diff += (a[i].x != b[i].x || a[i].y != b[i].y || a[i].z != b[i].z) ? 1 : 0;
+  EXPECT_EQ(diff, 0u) << what << ": entries that differ";
+}
+
+void expect_same(const std::vector<double>& a, const std::vector<double>& b, const char* what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
+  std::size_t diff = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) diff += a[i] != b[i] ? 1 : 0;
+  EXPECT_EQ(diff, 0u) << what << ": entries that differ";
+}
+
+void expect_same_spectrum(const Spectrum& a, const Spectrum& b) {
+  expect_same(a.impacts, b.impacts, "impacts");
+  expect_same(a.energy, b.energy, "energy");
+  expect_same(a.overflow_impacts, b.overflow_impacts, "overflow_impacts");
+  expect_same(a.underflow_impacts, b.underflow_impacts, "underflow_impacts");
+  expect_same(a.underflow_energy, b.underflow_energy, "underflow_energy");
+  expect_same(a.contacts, b.contacts, "contacts");
+  expect_same(a.ed_normal, b.ed_normal, "ed_normal");
+  expect_same(a.ed_tangential, b.ed_tangential, "ed_tangential");
+  expect_same(a.window_time, b.window_time, "window_time");
+}
+
+double total(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return s;
+}
+
+}  // namespace
+
+// Restart equality at the Simulation level, with 2 threads (per-thread buffers and the fixed
+// reduction order are part of what must survive): N steps == N/2, export, import into a fresh
+// Simulation, N/2. The cut falls inside the sampling, with contacts (and their logs) open.
+TEST(Restart, SimulationStateContinuesBitForBit) {
+  const Scene sc = short_drum();
+  const int chunks = 20, chunk = 50;
+  auto prepare = [&](Simulation& sim, Spectrum& spec) {
+    sim.insert_in_mill(sc.seed);
+    sim.step(2000);           // fall and settle a little
+    sim.start_rotation(sim.time());
+    sim.step(1000);
+    sim.init_spectrum(spec, 2);
+    sim.begin_sampling(&spec, sim.time(), 0.5 * chunks * chunk * sim.dt(), false);
+  };
+  Simulation a(sc, 2);
+  Spectrum sa;
+  prepare(a, sa);
+  for (int k = 0; k < chunks; ++k) a.step(chunk);
+  a.flush_open_contacts();
+
+  Simulation b(sc, 2);
+  Spectrum sb;
+  prepare(b, sb);
+  for (int k = 0; k < chunks / 2; ++k) b.step(chunk);
+  SimulationState st;
+  b.export_state(st);
+  ASSERT_GT(b.touching_contacts(), 3u) << "the cut should fall with contacts open";
+  Spectrum sc2 = sb;  // the spectrum accumulated so far travels with the state
+  Simulation c(sc, 2);
+  c.import_state(st, &sc2);
+  for (int k = 0; k < chunks / 2; ++k) c.step(chunk);
+  c.flush_open_contacts();
+
+  EXPECT_EQ(a.steps_done(), c.steps_done());
+  EXPECT_EQ(a.time(), c.time());
+  EXPECT_EQ(a.drum_angle(), c.drum_angle());
+  EXPECT_EQ(a.rebuilds(), c.rebuilds());
+  EXPECT_EQ(a.ids(), c.ids());
+  expect_same_vectors(a.positions(), c.positions(), "positions");
+  expect_same_vectors(a.velocities(), c.velocities(), "velocities");
+  expect_same_vectors(a.angular_velocities(), c.angular_velocities(), "angular velocities");
+  EXPECT_EQ(a.energy().d_normal, c.energy().d_normal);
+  EXPECT_EQ(a.energy().w_wall, c.energy().w_wall);
+  EXPECT_EQ(a.logged_contacts(), c.logged_contacts());
+  EXPECT_GT(total(sa.impacts), 20.0);
+  expect_same_spectrum(sa, sc2);
+}
+
+// With another thread count the state still imports (the list is rebuilt, history carried):
+// the run continues physically (same particle count, contacts kept), not bit for bit.
+TEST(Restart, OtherThreadCountRebuildsAndContinues) {
+  const Scene sc = short_drum();
+  Simulation b(sc, 2);
+  b.insert_in_mill(sc.seed);
+  b.step(3000);
+  SimulationState st;
+  b.export_state(st);
+  const std::size_t open = b.touching_contacts();
+  Simulation c(sc, 1);
+  c.import_state(st);
+  EXPECT_EQ(c.touching_contacts(), open);
+  c.step(1);
+  EXPECT_EQ(c.rebuilds(), b.rebuilds() + 1);  // rebuilt once for the new partition
+  EXPECT_EQ(c.size(), b.size());
+}
+
+// run_mill resumed from a checkpoint taken in each phase (settle, mid spin-up window, sample)
+// gives the uninterrupted run's spectrum, ledger and times exactly.
+TEST(Restart, RunMillResumedFromEachPhaseEqualsUninterrupted) {
+  const Scene sc = short_drum();
+  std::vector<MillCheckpoint> cks;
+  RunHooks hooks;
+  int calls = 0;
+  bool sampling = false, taken = false;
+  // Chunk boundaries polled: settle (10 ms chunks; at most 15), spin-up (1 ms chunks), and
+  // the first boundary of the sampling (progress says "steady at" when it starts).
+  hooks.progress = [&](const std::string& s) { if (s.rfind("steady", 0) == 0) sampling = true; };
+  hooks.should_checkpoint = [&]() {
+    ++calls;
+    if (sampling && !taken) { taken = true; return true; }
+    return calls == 3 || calls == 25;
+  };
+  hooks.checkpoint = [&](const MillCheckpoint& c) { cks.push_back(c); };
+  // One thread here (the 2-thread buffers are covered above; 2 threads on a loaded 2-core
+  // machine make this test slow).
+  const RunResult full = run_mill(sc, hooks, 1);
+  ASSERT_EQ(cks.size(), 3u) << "boundaries polled: " << calls;
+  EXPECT_EQ(cks[0].progress.phase, MillPhase::Settle);
+  EXPECT_EQ(cks[1].progress.phase, MillPhase::Spinup);
+  EXPECT_GT(cks[1].progress.win_k, 0) << "cut inside a spin-up window";
+  EXPECT_EQ(cks[2].progress.phase, MillPhase::Sample);
+  EXPECT_GT(total(full.spectrum.impacts), 100.0);
+  for (const auto& ck : cks) {
+    const RunResult r = run_mill(sc, {}, 1, &ck);
+    SCOPED_TRACE(static_cast<int>(ck.progress.phase));
+    expect_same_spectrum(full.spectrum, r.spectrum);
+    EXPECT_EQ(full.t_end, r.t_end);
+    EXPECT_EQ(full.t_steady, r.t_steady);
+    EXPECT_EQ(full.steps_sample, r.steps_sample);
+    EXPECT_EQ(full.ledger.w_wall, r.ledger.w_wall);
+    EXPECT_EQ(full.ledger.d_normal, r.ledger.d_normal);
+    EXPECT_EQ(full.ledger.end.kinetic, r.ledger.end.kinetic);
+    EXPECT_EQ(full.power, r.power);
+    EXPECT_EQ(full.window_speed, r.window_speed);
+    EXPECT_EQ(full.n_events, r.n_events);
+  }
+}
+
+// A stop request: the final checkpoint is handed over, then RunStopped; resuming from it
+// gives the uninterrupted result.
+TEST(Restart, StopRequestCheckpointsThenThrows) {
+  const Scene sc = short_drum();
+  const RunResult full = run_mill(sc, {}, 1);
+  RunHooks hooks;
+  int polls = 0;
+  std::vector<MillCheckpoint> cks;
+  hooks.checkpoint = [&](const MillCheckpoint& c) { cks.push_back(c); };
+  hooks.stop_requested = [&]() { return ++polls == 40; };
+  EXPECT_THROW(run_mill(sc, hooks, 1), RunStopped);
+  ASSERT_EQ(cks.size(), 1u);
+  const RunResult r = run_mill(sc, {}, 1, &cks[0]);
+  expect_same_spectrum(full.spectrum, r.spectrum);
+  EXPECT_EQ(full.t_end, r.t_end);
+}
+
+// ---- Guards: planted faults, found with the right ids (the geometry is the answer).
+
+namespace {
+Scene two_ball_drum() {
+  Scene s = quick_drum_scene();
+  for (auto& sp : s.species) sp.count = 0;
+  return s;
+}
+}  // namespace
+
+TEST(Guards, OverlapBeyondLimitNamesBothParticles) {
+  Simulation sim(two_ball_drum(), 1);
+  const double r = sim.scene().species[0].radius;
+  sim.add_particle(1, {0, 0, 0});                       // feed, radius 1.5 mm
+  const int a = sim.add_particle(0, {0.001, 0.01, 0});  // far away
+  const int b = sim.add_particle(1, {0, 3e-3 - 0.3 * 1.5e-3, 0});  // overlap 0.3 R with id 0
+  (void)a;
+  (void)r;
+  sim.step(1);
+  Fault f;
+  ASSERT_TRUE(sim.find_fault(FaultLimits{0.1}, f));
+  EXPECT_EQ(f.kind, Fault::Kind::Overlap);
+  EXPECT_EQ(std::min(f.id_a, f.id_b), 0);
+  EXPECT_EQ(std::max(f.id_a, f.id_b), b);
+  // The geometry after the step is the answer: (R_a + R_b - |x_a - x_b|) / R.
+  const double want = (2 * 1.5e-3 - norm(sim.position_of(0) - sim.position_of(b))) / 1.5e-3;
+  EXPECT_NEAR(f.value, want, 1e-12);
+  EXPECT_GT(f.value, 0.2);
+  EXPECT_EQ(f.step, 1);
+  EXPECT_NE(f.what.find("dt_rayleigh_fraction"), std::string::npos) << f.what;
+  // Below the limit: no fault, and the largest overlap is reported.
+  Fault g;
+  EXPECT_FALSE(sim.find_fault(FaultLimits{0.5}, g));
+  EXPECT_NEAR(g.value, want, 1e-12);
+}
+
+TEST(Guards, ParticleOutsideTheVesselAndNaN) {
+  Simulation sim(two_ball_drum(), 1);
+  const double R = sim.scene().mill.radius;
+  sim.add_particle(1, {0, 0, 0});
+  const int out = sim.add_particle(1, {R + 0.002, 0, 0});
+  Fault f;
+  ASSERT_TRUE(sim.find_fault(FaultLimits{}, f));
+  EXPECT_EQ(f.kind, Fault::Kind::LeftVessel);
+  EXPECT_EQ(f.id_a, out);
+  EXPECT_NE(f.what.find("left the vessel"), std::string::npos) << f.what;
+
+  Simulation sim2(two_ball_drum(), 1);
+  sim2.add_particle(1, {0, 0, 0});
+  const int bad = sim2.add_particle(1, {0, 0.01, 0}, {std::numeric_limits<double>::quiet_NaN(), 0, 0});
+  Fault g;
+  ASSERT_TRUE(sim2.find_fault(FaultLimits{}, g));
+  EXPECT_EQ(g.kind, Fault::Kind::NotFinite);
+  EXPECT_EQ(g.id_a, bad);
+}
+
+// A time step far above the Rayleigh limit: run_mill stops with NumericalFault (not a result)
+// and hands over no checkpoint of the bad state after the fault.
+TEST(Guards, HugeTimeStepStopsTheRun) {
+  Scene sc = short_drum();
+  sc.dt = 3.0 * min_rayleigh_time(sc);
+  sc.dt_limit_fraction = 10.0;  // let the scene through validate()
+  RunHooks hooks;
+  int cks = 0;
+  hooks.should_checkpoint = [] { return true; };
+  hooks.checkpoint = [&](const MillCheckpoint&) { ++cks; };
+  try {
+    run_mill(sc, hooks, 1);
+    FAIL() << "no fault found";
+  } catch (const NumericalFault& e) {
+    EXPECT_GT(e.fault.step, 0);
+    EXPECT_GE(e.fault.id_a, 0);
+    EXPECT_NE(std::string(e.what()).find("try dem.dt <= "), std::string::npos) << e.what();
+    // Every checkpoint taken was taken at a boundary that passed the guards, before the fault.
+    EXPECT_LT(cks, e.fault.step);
+    std::printf("fault: %s\n", e.what());
+  }
+}
+
+// The shipped quick scene stays well inside the overlap limit (the default's margin).
+TEST(Guards, QuickDrumOverlapWellBelowDefault) {
+  Simulation sim(short_drum(), 1);
+  sim.insert_in_mill(1);
+  sim.step(5000);
+  sim.start_rotation(sim.time());
+  double worst = 0;
+  for (int k = 0; k < 40; ++k) {
+    sim.step(500);
+    Fault f;
+    ASSERT_FALSE(sim.find_fault(FaultLimits{}, f)) << f.what;
+    worst = std::max(worst, f.value);
+  }
+  EXPECT_LT(worst, 0.5 * FaultLimits{}.max_overlap_fraction);
+  RecordProperty("max_overlap_fraction", std::to_string(worst));
+  std::printf("largest overlap / radius seen: %.4f\n", worst);
+}
