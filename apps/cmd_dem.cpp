@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "apps/checkpoint.hpp"
 #include "apps/cli.hpp"
 #include "apps/command.hpp"
 #include "apps/dem_case.hpp"
@@ -27,8 +28,11 @@ int cmd_dem(int argc, char** argv) {
   po::options_description desc("options");
   po::positional_options_description pos;
   cli::add_common_options(desc, pos, opt);
+  bool resume = false;
+  desc.add_options()("resume", po::bool_switch(&resume),
+                     "continue from the checkpoint FILE.ckpt.h5 of --out (docs/case/dem.md, Checkpoints)");
   if (!cli::parse(argc, argv,
-                  "millsim dem CASE.toml [--out FILE.h5] [--threads N] [--set KEY=VALUE ...]\n"
+                  "millsim dem CASE.toml [--out FILE.h5] [--threads N] [--set KEY=VALUE ...] [--resume]\n"
                   "A DEM mill scene ([dem], docs/case/dem.md): settle, spin up to a steady state, sample;\n"
                   "writes impact-energy spectra, the energy ledger, power draw and timing to FILE.h5.",
                   desc, pos, opt))
@@ -36,6 +40,7 @@ int cmd_dem(int argc, char** argv) {
   const io::Case c = cli::load_case(opt);
   const dem::Scene scene = app::read_dem_scene(c);
   if (!scene.mill.enabled) c.fail("dem.mill", "millsim dem needs a mill ([dem.mill]); single impacts: millsim impact");
+  const app::CheckpointSettings cks = app::read_checkpoint_settings(c);
   c.finish();
   cli::apply_threads(opt);
   const std::string out = cli::output_path(opt, ".h5");
@@ -59,15 +64,13 @@ int cmd_dem(int argc, char** argv) {
     };
   }
   dem::RunResult r;
-  try {
-    r = dem::run_mill(scene, hooks, opt.threads);
-  } catch (const dem::SceneError& e) {
-    app::rethrow_scene_error(c, e);
-  }
+  if (const int rc = app::run_mill_checkpointed(c, scene, hooks, opt.threads, out, resume, cks, "dem", r); rc != 0)
+    return rc;
   io::H5Writer h(out);
   h.write_string("/case", c.text());
   app::write_dem_result(h, r, scene);
   h.commit();
+  app::finish_checkpoint(out, cks);
   if (!opt.quiet) {
     std::printf("millsim dem: %s -> %s\n%s", c.path().c_str(), out.c_str(), app::dem_summary(r, scene).c_str());
     if (scene.effects.snapshots) std::printf("snapshots: %d in %s\n", snap, vtk_dir.string().c_str());

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <iostream>
 
+#include "apps/checkpoint.hpp"
 #include "apps/cli.hpp"
 #include "apps/command.hpp"
 #include "apps/coupling_app.hpp"
@@ -24,8 +25,11 @@ int cmd_k(int argc, char** argv) {
   po::options_description desc("options");
   po::positional_options_description pos;
   cli::add_common_options(desc, pos, opt);
+  bool resume = false;
+  desc.add_options()("resume", po::bool_switch(&resume),
+                     "continue the DEM run from the checkpoint FILE.ckpt.h5 of --out (docs/case/dem.md)");
   if (!cli::parse(argc, argv,
-                  "millsim k CASE.toml [--out FILE.h5] [--threads N] [--set KEY=VALUE ...]\n"
+                  "millsim k CASE.toml [--out FILE.h5] [--threads N] [--set KEY=VALUE ...] [--resume]\n"
                   "DEM mill scene ([dem]) -> impact-energy spectra -> breakage rates k_i (Eq. 7) with\n"
                   "confidence intervals ([coupling], docs/case/coupling.md); HDF5 + a table.",
                   desc, pos, opt))
@@ -37,6 +41,7 @@ int cmd_k(int argc, char** argv) {
   const app::CouplingSettings cs = app::read_coupling(c);
   c.ignore("pbm");
   c.ignore("coupling.refresh");
+  const app::CheckpointSettings cks = app::read_checkpoint_settings(c);
   c.finish();
   cli::apply_threads(opt);
   const std::string out = cli::output_path(opt, ".h5");
@@ -45,11 +50,8 @@ int cmd_k(int argc, char** argv) {
   if (cli::progress_enabled(opt))
     hooks.progress = [](const std::string& s) { std::fprintf(stderr, "millsim k: dem: %s\n", s.c_str()); };
   dem::RunResult r;
-  try {
-    r = dem::run_mill(scene, hooks, opt.threads);
-  } catch (const dem::SceneError& e) {
-    app::rethrow_scene_error(c, e);
-  }
+  if (const int rc = app::run_mill_checkpointed(c, scene, hooks, opt.threads, out, resume, cks, "k", r); rc != 0)
+    return rc;
   const coupling::RateResult k = coupling::breakage_rates(r.spectrum, cs.constants, cs.options);
   const std::string table = app::rates_table(k);
   io::H5Writer h(out);
@@ -58,6 +60,7 @@ int cmd_k(int argc, char** argv) {
   app::write_rates(h, k, cs.constants_source);
   h.write_string("/coupling/table", table);
   h.commit();
+  app::finish_checkpoint(out, cks);
   if (!opt.quiet) std::printf("millsim k: %s -> %s\n%s", c.path().c_str(), out.c_str(), table.c_str());
   return 0;
 }

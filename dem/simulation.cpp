@@ -419,7 +419,9 @@ void Simulation::rebuild() {
     // below invalid. Keep the current list (the positions are garbage anyway); the guard of
     // the step chunk (find_fault, called by run_mill) stops the run at the chunk's end.
     const double lim = 1e8 * h;
-    if (!(hi.x - lo.x < lim && hi.y - lo.y < lim && hi.z - lo.z < lim)) {
+    bool finite = true;  // std::min/max above skip NaN: test the positions themselves
+    for (std::size_t i = 0; i < N; ++i) finite &= std::isfinite(pos_[i].x + pos_[i].y + pos_[i].z);
+    if (!finite || !(hi.x - lo.x < lim && hi.y - lo.y < lim && hi.z - lo.z < lim)) {
       runaway_ = true;
       if (row_.size() != N + 1 || row_split_.size() != static_cast<std::size_t>(nthreads_) + 1) {
         row_.assign(N + 1, 0);

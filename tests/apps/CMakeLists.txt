@@ -12,3 +12,12 @@ target_compile_definitions(test_bad_input PRIVATE
   MILLSIM_BAD_CASES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/bad_cases")
 add_dependencies(test_bad_input millsim)
 gtest_discover_tests(test_bad_input PROPERTIES LABELS "apps")
+
+# Issue 6 faults with the real program: SIGTERM / SIGKILL, --resume, numerical-fault exit.
+add_executable(test_faults test_faults.cpp)
+millsim_target_defaults(test_faults)
+target_link_libraries(test_faults PRIVATE millsim_io GTest::gtest_main)
+target_compile_definitions(test_faults PRIVATE MILLSIM_EXE="$<TARGET_FILE:millsim>"
+                           MILLSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(test_faults millsim)
+gtest_discover_tests(test_faults PROPERTIES LABELS "apps")

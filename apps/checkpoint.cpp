@@ -1,0 +1,362 @@
+#include "apps/checkpoint.hpp"
+
+#include <omp.h>
+
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <type_traits>
+
+#include "apps/dem_case.hpp"
+#include "apps/io/h5.hpp"
+
+namespace millsim::app {
+
+namespace {
+
+constexpr int kVersion = 1;
+using U = std::uint64_t;
+const std::string kS = "/checkpoint/sim/", kP = "/checkpoint/progress/", kSp = "/checkpoint/progress/spectrum/";
+
+// ---- flattening of the state's arrays (exact: doubles stay doubles, integers int64).
+std::vector<double> flat(const std::vector<dem::Vec3>& v) {
+  std::vector<double> o;
+  o.reserve(3 * v.size());
+  for (const auto& x : v) { o.push_back(x.x); o.push_back(x.y); o.push_back(x.z); }
+  return o;
+}
+std::vector<dem::Vec3> unflat(const std::vector<double>& d) {
+  std::vector<dem::Vec3> v(d.size() / 3);
+  for (std::size_t i = 0; i < v.size(); ++i) v[i] = {d[3 * i], d[3 * i + 1], d[3 * i + 2]};
+  return v;
+}
+template <class T> std::vector<std::int64_t> ints(const std::vector<T>& v) {
+  return std::vector<std::int64_t>(v.begin(), v.end());
+}
+template <class T> std::vector<T> back(const std::vector<std::int64_t>& v) {
+  std::vector<T> o(v.size());
+  for (std::size_t i = 0; i < v.size(); ++i) o[i] = static_cast<T>(v[i]);
+  return o;
+}
+constexpr int kHistD = 15, kLogD = 6;
+void put_hist(io::H5Writer& h, const std::string& g, const std::vector<dem::ContactHist>& v) {
+  std::vector<double> d;
+  std::vector<std::int64_t> k;
+  d.reserve(kHistD * v.size());
+  for (const auto& c : v) {
+    const double r[kHistD] = {c.spring.x, c.spring.y, c.spring.z, c.ftd_prev.x, c.ftd_prev.y, c.ftd_prev.z,
+                              c.fts_prev.x, c.fts_prev.y, c.fts_prev.z, c.f_prev.x, c.f_prev.y, c.f_prev.z,
+                              c.fnd_prev, c.ut_prev, c.un};
+    d.insert(d.end(), r, r + kHistD);
+    k.push_back(c.touching);
+    k.push_back(c.key);
+  }
+  h.write(g + "_values", d, {v.size(), U(kHistD)}, "SI (spring m, forces N, energies J)");
+  h.write(g + "_flags", k, {v.size(), U(2)}, "1");
+}
+std::vector<dem::ContactHist> get_hist(const io::H5Reader& r, const std::string& g) {
+  const auto d = r.read_doubles(g + "_values");
+  const auto k = r.read_ints(g + "_flags");
+  const std::size_t n = d.size() / kHistD;
+  if (d.size() != n * kHistD || k.size() != 2 * n) throw io::H5Error(r.path() + ": " + g + ": bad contact-history shape");
+  std::vector<dem::ContactHist> v(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double* p = &d[kHistD * i];
+    auto& c = v[i];
+    c.spring = {p[0], p[1], p[2]};
+    c.ftd_prev = {p[3], p[4], p[5]};
+    c.fts_prev = {p[6], p[7], p[8]};
+    c.f_prev = {p[9], p[10], p[11]};
+    c.fnd_prev = p[12];
+    c.ut_prev = p[13];
+    c.un = p[14];
+    c.touching = static_cast<std::int32_t>(k[2 * i]);
+    c.key = static_cast<std::int32_t>(k[2 * i + 1]);
+  }
+  return v;
+}
+void put_log(io::H5Writer& h, const std::string& g, const std::vector<dem::LogHist>& v) {
+  std::vector<double> d;
+  d.reserve(kLogD * v.size());
+  for (const auto& l : v) {
+    const double r[kLogD] = {l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak, l.t_start};
+    d.insert(d.end(), r, r + kLogD);
+  }
+  h.write(g, d, {v.size(), U(kLogD)}, "ed_n J, ed_t J, e_coll J, f_peak N, d_peak m, t_start s");
+}
+std::vector<dem::LogHist> get_log(const io::H5Reader& r, const std::string& g) {
+  const auto d = r.read_doubles(g);
+  const std::size_t n = d.size() / kLogD;
+  if (d.size() != n * kLogD) throw io::H5Error(r.path() + ": " + g + ": bad log shape");
+  std::vector<dem::LogHist> v(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double* p = &d[kLogD * i];
+    v[i] = {p[0], p[1], p[2], p[3], p[4], p[5]};
+  }
+  return v;
+}
+
+// ---- scalars: one dataset each (name, unit, reference).
+struct DS { const char* name; const char* unit; double* v; };
+struct IS { const char* name; std::int64_t* v; };
+
+void put_spectrum(io::H5Writer& h, const dem::Spectrum& s) {
+  h.write(kSp + "n_bins", std::vector<std::int64_t>{s.bins.n_bins, s.n_windows, s.n_classes}, {}, "1");
+  h.write(kSp + "e_top", s.bins.e_top, "J");
+  h.write(kSp + "log2_ratio", s.bins.log2_ratio, "1");
+  h.write(kSp + "class_size", s.class_size, {}, "m");
+  h.write(kSp + "class_mass", s.class_mass, {}, "kg");
+  h.write(kSp + "class_count", s.class_count, {}, "1");
+  h.write(kSp + "window_time", s.window_time, {}, "s");
+  h.write_string(kSp + "feed_feed_charge", s.feed_feed_charge);
+  h.write(kSp + "impacts", s.impacts, {}, "1");
+  h.write(kSp + "energy", s.energy, {}, "J");
+  h.write(kSp + "overflow_impacts", s.overflow_impacts, {}, "1");
+  h.write(kSp + "overflow_energy", s.overflow_energy, {}, "J");
+  h.write(kSp + "underflow_impacts", s.underflow_impacts, {}, "1");
+  h.write(kSp + "underflow_energy", s.underflow_energy, {}, "J");
+  h.write(kSp + "contacts", s.contacts, {}, "1");
+  h.write(kSp + "ed_normal", s.ed_normal, {}, "J");
+  h.write(kSp + "ed_tangential", s.ed_tangential, {}, "J");
+}
+dem::Spectrum get_spectrum(const io::H5Reader& r) {
+  dem::Spectrum s;
+  const auto n = r.read_ints(kSp + "n_bins");
+  if (n.size() != 3) throw io::H5Error(r.path() + ": bad spectrum shape");
+  s.bins.n_bins = static_cast<int>(n[0]);
+  s.bins.e_top = r.read_double(kSp + "e_top");
+  s.bins.log2_ratio = r.read_double(kSp + "log2_ratio");
+  s.n_windows = static_cast<int>(n[1]);
+  s.n_classes = static_cast<int>(n[2]);
+  // Before sampling the spectrum is empty; after, the arrays have the sizes resize() gives.
+  dem::Spectrum shape;
+  shape.bins = s.bins;
+  if (s.n_classes > 0) shape.resize(s.n_windows, s.n_classes);
+  auto need = [&](const char* name, std::vector<double>& out, const std::vector<double>& like) {
+    out = r.read_doubles(kSp + name);
+    if (s.n_classes > 0 && out.size() != like.size()) throw io::H5Error(r.path() + ": " + kSp + name + ": wrong size");
+  };
+  need("class_size", s.class_size, shape.class_size);
+  need("class_mass", s.class_mass, shape.class_mass);
+  s.class_count = r.read_ints(kSp + "class_count");
+  if (s.class_count.size() != s.class_size.size()) throw io::H5Error(r.path() + ": class_count: wrong size");
+  need("window_time", s.window_time, shape.window_time);
+  s.feed_feed_charge = r.read_string(kSp + "feed_feed_charge");
+  need("impacts", s.impacts, shape.impacts);
+  need("energy", s.energy, shape.energy);
+  need("overflow_impacts", s.overflow_impacts, shape.overflow_impacts);
+  need("overflow_energy", s.overflow_energy, shape.overflow_energy);
+  need("underflow_impacts", s.underflow_impacts, shape.underflow_impacts);
+  need("underflow_energy", s.underflow_energy, shape.underflow_energy);
+  need("contacts", s.contacts, shape.contacts);
+  need("ed_normal", s.ed_normal, shape.ed_normal);
+  need("ed_tangential", s.ed_tangential, shape.ed_tangential);
+  return s;
+}
+
+// The scalar tables of SimulationState and MillProgress, shared by writer and reader.
+template <class Sim, class Prog, class Fn, class Fi>
+void scalars(Sim& s, Prog& p, Fn dbl, Fi in) {
+  dbl(kS + "t", "s", s.t); dbl(kS + "dt", "s", s.dt); dbl(kS + "t_rebuild", "s", s.t_rebuild);
+  dbl(kS + "t_rot0", "s", s.t_rot0); dbl(kS + "phi", "rad", s.phi);
+  dbl(kS + "w_wall", "J", s.w_wall); dbl(kS + "d_normal", "J", s.d_normal);
+  dbl(kS + "d_tangential", "J", s.d_tangential); dbl(kS + "d_sliding", "J", s.d_sliding);
+  dbl(kS + "d_rolling", "J", s.d_rolling); dbl(kS + "torque_int", "N m s", s.torque_int);
+  dbl(kS + "max_excursion", "m", s.max_excursion); dbl(kS + "t_sample0", "s", s.t_sample0);
+  dbl(kS + "window_len", "s", s.window_len);
+  in(kS + "threads", s.threads); in(kS + "nslots", s.nslots); in(kS + "steps", s.steps);
+  in(kS + "rebuilds", s.rebuilds); in(kS + "logged", s.logged); in(kS + "dropped_early", s.dropped_early);
+  in(kS + "rotating", s.rotating); in(kS + "collect_all", s.collect_all); in(kS + "sampling", s.sampling);
+  in(kS + "raw", s.raw); in(kS + "forces_valid", s.forces_valid); in(kS + "list_valid", s.list_valid);
+  in(kP + "phase", p.phase); in(kP + "n_particles", p.n_particles); in(kP + "s0", p.s0);
+  in(kP + "settled", p.settled); in(kP + "steady", p.steady); in(kP + "steps_settle", p.steps_settle);
+  in(kP + "steps_spinup", p.steps_spinup); in(kP + "win_n", p.win_n); in(kP + "win_k", p.win_k);
+  in(kP + "done", p.done); in(kP + "next_snap", p.next_snap);
+  dbl(kP + "t_settled", "s", p.t_settled); dbl(kP + "t_steady", "s", p.t_steady);
+  dbl(kP + "trot", "s", p.trot); dbl(kP + "prev", "m/s", p.prev); dbl(kP + "win_sum", "m/s", p.win_sum);
+  dbl(kP + "steady_speed", "m/s", p.steady_speed); dbl(kP + "ts", "s", p.ts); dbl(kP + "tq0", "N m s", p.tq0);
+  dbl(kP + "ea_w_wall", "J", p.ea_w_wall); dbl(kP + "ea_d_normal", "J", p.ea_d_normal);
+  dbl(kP + "ea_d_tangential", "J", p.ea_d_tangential); dbl(kP + "ea_d_sliding", "J", p.ea_d_sliding);
+  dbl(kP + "ea_d_rolling", "J", p.ea_d_rolling); dbl(kP + "ma_kinetic", "J", p.ma_kinetic);
+  dbl(kP + "ma_potential", "J", p.ma_potential); dbl(kP + "ma_elastic", "J", p.ma_elastic);
+  dbl(kP + "wall_insert", "s", p.wall_insert); dbl(kP + "wall_settle", "s", p.wall_settle);
+  dbl(kP + "wall_spinup", "s", p.wall_spinup); dbl(kP + "wall_sample", "s", p.wall_sample);
+}
+
+volatile std::sig_atomic_t g_signal = 0;
+extern "C" void on_stop_signal(int sig) { g_signal = sig; }
+
+// Installs SIGINT/SIGTERM handlers for the scope; restores the previous ones.
+struct SignalScope {
+  struct sigaction old_int {}, old_term {};
+  SignalScope() {
+    g_signal = 0;
+    struct sigaction sa {};
+    sa.sa_handler = on_stop_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, &old_int);
+    sigaction(SIGTERM, &sa, &old_term);
+  }
+  ~SignalScope() {
+    sigaction(SIGINT, &old_int, nullptr);
+    sigaction(SIGTERM, &old_term, nullptr);
+  }
+};
+
+}  // namespace
+
+CheckpointSettings read_checkpoint_settings(const io::Case& c) {
+  CheckpointSettings s;
+  s.interval_min = c.get_double("dem.checkpoint.interval_min", s.interval_min, io::Range::closed(0.0, 1e6));
+  s.keep = c.get_bool("dem.checkpoint.keep", s.keep);
+  s.limits.max_overlap_fraction = c.get_double("dem.guards.max_overlap_fraction", s.limits.max_overlap_fraction,
+                                               io::Range::open_closed(0.0, 2.0));
+  return s;
+}
+
+std::string checkpoint_path(const std::string& out) {
+  const std::string ext = ".h5";
+  if (out.size() > ext.size() && out.compare(out.size() - ext.size(), ext.size(), ext) == 0)
+    return out.substr(0, out.size() - ext.size()) + ".ckpt.h5";
+  return out + ".ckpt.h5";
+}
+
+void write_checkpoint(const std::string& path, const dem::MillCheckpoint& ck, const std::string& case_text) {
+  io::H5Writer h(path);
+  h.write_string("/case", case_text);
+  h.write("/checkpoint/version", std::vector<std::int64_t>{kVersion}, {}, "1");
+  auto s = ck.sim;       // copies: the scalar table takes references
+  auto p = ck.progress;
+  scalars(s, p,
+          [&](const std::string& n, const char* unit, double& v) { h.write(n, v, unit); },
+          [&](const std::string& n, auto& v) { h.write(n, std::vector<std::int64_t>{static_cast<std::int64_t>(v)}, {}, "1"); });
+  const U N = s.pos.size();
+  h.write(kS + "raw_rows", s.raw_rows, {}, "event rows (dem/simulation.hpp kEventColumns)");
+  h.write(kS + "pos", flat(s.pos), {N, 3}, "m");
+  h.write(kS + "vel", flat(s.vel), {N, 3}, "m/s");
+  h.write(kS + "omg", flat(s.omg), {N, 3}, "rad/s");
+  h.write(kS + "frc", flat(s.frc), {N, 3}, "N");
+  h.write(kS + "trq", flat(s.trq), {N, 3}, "N m");
+  h.write(kS + "xref", flat(s.xref), {N, 3}, "m");
+  h.write(kS + "roll", s.roll, {}, "N m");
+  h.write(kS + "species", ints(s.spc), {}, "1");
+  h.write(kS + "id", ints(s.id), {}, "1");
+  put_hist(h, kS + "wall_hist", s.whist);
+  put_log(h, kS + "wall_log", s.wlog);
+  h.write(kS + "wall_mask", ints(s.wmask), {}, "1");
+  h.write(kS + "row", ints(s.row), {}, "1");
+  h.write(kS + "nbr", ints(s.nbr), {}, "1");
+  put_hist(h, kS + "hist", s.hist);
+  h.write(kS + "touching", ints(s.tflag), {}, "1");
+  put_log(h, kS + "log", s.lhist);
+  h.write(kS + "row_split", ints(s.row_split), {}, "1");
+  h.write(kS + "part_split", ints(s.part_split), {}, "1");
+  h.write(kP + "window_speed_time", p.window_speed_time, {}, "s");
+  h.write(kP + "window_speed", p.window_speed, {}, "m/s");
+  put_spectrum(h, p.spectrum);
+  h.commit();
+}
+
+dem::MillCheckpoint read_checkpoint(const std::string& path, const std::string& case_text) {
+  if (!std::filesystem::exists(path))
+    throw io::H5Error(path + ": no checkpoint to resume from (it is written every dem.checkpoint.interval_min "
+                      "and when a run is stopped)");
+  io::H5Reader r(path);
+  if (!r.has("/checkpoint/version") || r.read_ints("/checkpoint/version").at(0) != kVersion)
+    throw io::H5Error(path + ": not a millsim checkpoint of version " + std::to_string(kVersion));
+  if (r.read_string("/case") != case_text)
+    throw io::H5Error(path + ": the checkpoint was written for another case text (file or --set overrides "
+                      "differ); resume with the same case and options, or start afresh without --resume");
+  dem::MillCheckpoint ck;
+  auto& s = ck.sim;
+  auto& p = ck.progress;
+  scalars(s, p, [&](const std::string& n, const char*, double& v) { v = r.read_double(n); },
+          [&](const std::string& n, auto& v) {
+            const auto x = r.read_ints(n);
+            if (x.size() != 1) throw io::H5Error(path + ": " + n + " is not a scalar");
+            v = static_cast<std::remove_reference_t<decltype(v)>>(x[0]);
+          });
+  s.raw_rows = r.read_doubles(kS + "raw_rows");
+  s.pos = unflat(r.read_doubles(kS + "pos"));
+  s.vel = unflat(r.read_doubles(kS + "vel"));
+  s.omg = unflat(r.read_doubles(kS + "omg"));
+  s.frc = unflat(r.read_doubles(kS + "frc"));
+  s.trq = unflat(r.read_doubles(kS + "trq"));
+  s.xref = unflat(r.read_doubles(kS + "xref"));
+  s.roll = r.read_doubles(kS + "roll");
+  s.spc = back<std::int32_t>(r.read_ints(kS + "species"));
+  s.id = back<std::int32_t>(r.read_ints(kS + "id"));
+  s.whist = get_hist(r, kS + "wall_hist");
+  s.wlog = get_log(r, kS + "wall_log");
+  s.wmask = back<std::uint32_t>(r.read_ints(kS + "wall_mask"));
+  s.row = back<std::int32_t>(r.read_ints(kS + "row"));
+  s.nbr = back<std::int32_t>(r.read_ints(kS + "nbr"));
+  s.hist = get_hist(r, kS + "hist");
+  s.tflag = back<std::uint8_t>(r.read_ints(kS + "touching"));
+  s.lhist = get_log(r, kS + "log");
+  s.row_split = back<int>(r.read_ints(kS + "row_split"));
+  s.part_split = back<int>(r.read_ints(kS + "part_split"));
+  p.window_speed_time = r.read_doubles(kP + "window_speed_time");
+  p.window_speed = r.read_doubles(kP + "window_speed");
+  p.spectrum = get_spectrum(r);
+  return ck;
+}
+
+int run_mill_checkpointed(const io::Case& c, const dem::Scene& scene, dem::RunHooks hooks, int threads,
+                          const std::string& out, bool resume, const CheckpointSettings& settings,
+                          const std::string& cmd, dem::RunResult& result) {
+  const std::string ck_path = checkpoint_path(out);
+  const std::string text = c.text();
+  dem::MillCheckpoint ck;
+  if (resume) {
+    ck = read_checkpoint(ck_path, text);
+    const int now_threads = threads > 0 ? threads : omp_get_max_threads();
+    if (ck.sim.threads != now_threads)
+      std::fprintf(stderr,
+                   "millsim %s: warning: the checkpoint was written with %d threads, this run has %d: the "
+                   "result is correct but not bit-identical to an uninterrupted run (use --threads %d)\n",
+                   cmd.c_str(), ck.sim.threads, now_threads, ck.sim.threads);
+  }
+  using clock = std::chrono::steady_clock;
+  const auto interval = std::chrono::duration<double>(60.0 * settings.interval_min);
+  auto last = clock::now();
+  std::string last_ok = resume ? ck_path : "";
+  hooks.should_checkpoint = [&]() { return clock::now() - last >= interval; };
+  hooks.checkpoint = [&](const dem::MillCheckpoint& state) {
+    write_checkpoint(ck_path, state, text);
+    last = clock::now();
+    last_ok = ck_path;
+  };
+  SignalScope signals;
+  hooks.stop_requested = []() { return g_signal != 0; };
+  hooks.guards = true;
+  hooks.limits = settings.limits;
+  try {
+    result = dem::run_mill(scene, hooks, threads, resume ? &ck : nullptr);
+  } catch (const dem::SceneError& e) {
+    rethrow_scene_error(c, e);
+  } catch (const dem::RunStopped& e) {
+    const int sig = g_signal;
+    std::fprintf(stderr,
+                 "millsim %s: stopped by %s at t = %.6g s (step %lld); state saved to %s; no output written.\n"
+                 "  continue with: millsim %s %s --out %s --resume (same --set options and --threads)\n",
+                 cmd.c_str(), sig == SIGINT ? "SIGINT" : "SIGTERM", e.time, static_cast<long long>(e.step),
+                 ck_path.c_str(), cmd.c_str(), c.path().c_str(), out.c_str());
+    return 128 + (sig > 0 ? sig : SIGTERM);
+  } catch (const dem::NumericalFault& e) {
+    std::fprintf(stderr, "millsim %s: error: numerical fault: %s\n  no output written; %s\n", cmd.c_str(), e.what(),
+                 last_ok.empty() ? "no checkpoint had been written yet"
+                                 : ("the last good checkpoint is kept: " + last_ok).c_str());
+    return 3;
+  }
+  return 0;
+}
+
+void finish_checkpoint(const std::string& out, const CheckpointSettings& settings) {
+  if (settings.keep) return;
+  std::error_code ec;
+  std::filesystem::remove(checkpoint_path(out), ec);
+}
+
+}  // namespace millsim::app
