@@ -155,13 +155,17 @@ bool Simulation::find_fault(const FaultLimits& lim, Fault& out) const {
   out = Fault{};
   out.step = steps_;
   out.time = t_;
-  const double tr = min_rayleigh_time(scene_);
-  const double frac_now = dt_ / tr;
-  std::ostringstream hint;
-  const double sug = std::min(0.5 * frac_now, 0.2);  // half the step, at most the default 0.2
-  hint << "time step too large? dt = " << dt_ << " s = " << frac_now << " of the Rayleigh time; try ";
-  if (scene_.dt > 0) hint << "dem.dt <= " << sug * tr << " s";
-  else hint << "dem.dt_rayleigh_fraction <= " << sug;
+  // The hint, built only when a fault is found.
+  auto hint = [&]() {
+    const double tr = min_rayleigh_time(scene_);
+    const double frac_now = dt_ / tr;
+    const double sug = std::min(0.5 * frac_now, 0.2);  // half the step, at most the default 0.2
+    std::ostringstream h;
+    h << "time step too large? dt = " << dt_ << " s = " << frac_now << " of the Rayleigh time; try ";
+    if (scene_.dt > 0) h << "dem.dt <= " << sug * tr << " s";
+    else h << "dem.dt_rayleigh_fraction <= " << sug;
+    return h.str();
+  };
   auto finite = [](const Vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); };
   std::ostringstream w;
   for (std::size_t i = 0; i < N; ++i)
@@ -172,14 +176,14 @@ bool Simulation::find_fault(const FaultLimits& lim, Fault& out) const {
       out.kind = Fault::Kind::NotFinite;
       out.id_a = id_[i];
       w << "non-finite position, velocity or force of particle " << id_[i] << " (and " << bad - 1
-        << " more) at step " << steps_ << " (t = " << t_ << " s); " << hint.str();
+        << " more) at step " << steps_ << " (t = " << t_ << " s); " << hint();
       out.what = w.str();
       return true;
     }
   if (runaway_) {
     out.kind = Fault::Kind::NotFinite;
     w << "particle positions ran away (the neighbour grid could not be built) before step " << steps_
-      << " (t = " << t_ << " s); " << hint.str();
+      << " (t = " << t_ << " s); " << hint();
     out.what = w.str();
     return true;
   }
@@ -197,7 +201,7 @@ bool Simulation::find_fault(const FaultLimits& lim, Fault& out) const {
         out.value = exc / rad_[i];
         w << "particle " << id_[i] << " left the vessel at step " << steps_ << " (t = " << t_
           << " s): its centre is " << exc << " m outside the " << (rxy - R >= std::fabs(x.z) - hl ? "shell" : "end cap")
-          << "; " << hint.str() << " (it passed through the wall)";
+          << "; " << hint() << " (it passed through the wall)";
         out.what = w.str();
         return true;
       }
@@ -225,7 +229,7 @@ bool Simulation::find_fault(const FaultLimits& lim, Fault& out) const {
       << ", dem.guards.max_overlap_fraction) between particle " << wa << " and ";
     if (wb >= 0) w << "particle " << wb;
     else w << (wb == -1 - kSlotShell ? "the shell" : "an end cap");
-    w << " at step " << steps_ << " (t = " << t_ << " s); " << hint.str()
+    w << " at step " << steps_ << " (t = " << t_ << " s); " << hint()
       << ", or stiffer materials (dem.materials.*.shear_modulus) for impacts this fast";
     out.what = w.str();
     return true;
