@@ -100,7 +100,7 @@ dem::Scene read_dem_scene(const io::Case& c) {
   s.dt = c.get_double("dem.dt", 0.0, Range::closed(0.0, 1.0));
   if (c.has("dem.dt") && !(s.dt > 0)) c.fail("dem.dt", "must be > 0");
   s.dt_rayleigh_fraction = c.get_double("dem.dt_rayleigh_fraction", 0.2, Range::open_closed(0, 1));
-  s.dt_limit_fraction = c.get_double("dem.dt_limit_fraction", 0.4, Range::open_closed(0, 1));
+  s.dt_limit_fraction = c.get_double("dem.dt_limit_fraction", 0.3, Range::open_closed(0, 1));
   s.skin = c.get_double("dem.skin", 0.0, Range::nonneg());
   s.seed = static_cast<std::uint64_t>(c.get_int("dem.seed", 1, 0, std::numeric_limits<std::int64_t>::max()));
   // Mill.

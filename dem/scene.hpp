@@ -107,7 +107,7 @@ struct Scene {
   std::string feed_feed_charge = "whole";  // "whole" | "compliance" (science.md §3)
   double dt = 0.0;                    // s; 0: dt_rayleigh_fraction * T_R
   double dt_rayleigh_fraction = 0.2;  // used when dt == 0
-  double dt_limit_fraction = 0.4;     // refuse dt > dt_limit_fraction * T_R
+  double dt_limit_fraction = 0.3;     // refuse dt > dt_limit_fraction * T_R (docs/accuracy.md: 0.4 biases k on 30-3)
   double skin = 0.0;                  // m, Verlet skin; 0: 0.15 * smallest diameter
   std::uint64_t seed = 1;
   Procedure procedure;

@@ -273,7 +273,8 @@ TEST(Conservation, FreeFallExact) {
   Scene s = one_material_scene(kG, kNu, kRho, kR, 0.5);
   s.effects.gravity = true;
   s.gravity = {0.3, -1.1, -9.81};
-  s.dt = 1e-5;
+  s.dt = 1e-5;                  // 0.37 T_R: no contact here, so no stability limit applies
+  s.dt_limit_fraction = 0.4;    // (the default refuses steps above 0.3 T_R)
   Simulation sim(s, 1);
   const Vec3 x0{0.1, 0.2, 0.3}, v0{1.0, -0.5, 2.0};
   const int id = sim.add_particle(0, x0, v0);
