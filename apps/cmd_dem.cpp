@@ -39,6 +39,10 @@ int cmd_dem(int argc, char** argv) {
     return 0;
   const io::Case c = cli::load_case(opt);
   const dem::Scene scene = app::read_dem_scene(c);
+  // A scene file may also carry the sections `millsim k` / `millsim run` read; `dem` does not
+  // use them (they are still validated by those commands).
+  c.ignore("coupling");
+  c.ignore("pbm");
   if (!scene.mill.enabled) c.fail("dem.mill", "millsim dem needs a mill ([dem.mill]); single impacts: millsim impact");
   const app::CheckpointSettings cks = app::read_checkpoint_settings(c);
   c.finish();
