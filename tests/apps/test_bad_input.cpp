@@ -54,6 +54,9 @@ std::vector<BadCase> load_corpus() {
   return out;
 }
 
+// Readable test names and parameters in the CTest log (the file, not the struct's bytes).
+void PrintTo(const BadCase& c, std::ostream* os) { *os << c.file; }
+
 class BadInput : public ::testing::TestWithParam<BadCase> {};
 
 TEST_P(BadInput, RefusedWithClearErrorAndNoOutput) {

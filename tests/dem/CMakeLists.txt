@@ -23,4 +23,5 @@ endif()
 add_executable(test_dem_long test_long.cpp)
 millsim_target_defaults(test_dem_long)
 target_link_libraries(test_dem_long PRIVATE millsim_dem GTest::gtest_main)
-gtest_discover_tests(test_dem_long PROPERTIES LABELS "dem;long")
+# One label only: a ";"-list does not survive gtest_discover_tests (the test ran in the default suite).
+gtest_discover_tests(test_dem_long PROPERTIES LABELS "long")

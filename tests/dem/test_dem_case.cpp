@@ -50,6 +50,7 @@ TEST(DemCase, ShippedCasesParse) {
     SCOPED_TRACE(k.name);
     const io::Case c = io::Case::load(kSrc + "/cases/kotake/" + k.name + ".toml");
     const dem::Scene s = app::read_dem_scene(c);
+    c.ignore("coupling");  // read by millsim k / run (tests/coupling); here only the scene
     c.finish();
     ASSERT_EQ(s.species.size(), 2u);
     EXPECT_EQ(s.species[0].count, k.media);
