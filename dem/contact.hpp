@@ -70,8 +70,10 @@ struct LogHist {
   double t_start = 0;         // s
 };
 
-// Per-thread energy accumulators (J).
-struct EnergyAcc {
+// Per-thread energy accumulators (J). Aligned to a cache line: the threads' accumulators sit
+// side by side in a vector, and sharing a line would make every contact's update a cache miss
+// on the other core (false sharing).
+struct alignas(64) EnergyAcc {
   double d_normal = 0, d_tangential = 0, d_sliding = 0, w_wall = 0;
   double torque = 0;  // integral of the drum (motor) torque about z over time, N m s (walls only)
   void add(const EnergyAcc& o) {

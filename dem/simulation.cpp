@@ -128,6 +128,7 @@ Simulation::Simulation(const Scene& scene, int threads) : scene_(scene) {
   tdisp_.resize(nthreads_);
   texc_.resize(nthreads_);
   troll_.resize(nthreads_);
+  phase_.assign(nthreads_, PhaseTimes{});
 }
 
 void Simulation::set_threads(int threads) {
@@ -141,6 +142,7 @@ void Simulation::set_threads(int threads) {
   tdisp_.assign(nthreads_, 0.0);
   texc_.assign(nthreads_, 0.0);
   troll_.assign(nthreads_, 0.0);
+  phase_.resize(nthreads_);
   list_valid_ = false;  // rebuild: new partition and buffers (history is carried)
 }
 
@@ -633,7 +635,7 @@ void Simulation::pair_forces(int tid, double t) {
   Vec3* fb = tid == 0 ? frc_.data() : fbuf_[tid].data();
   Vec3* tb = tid == 0 ? trq_.data() : tbuf_[tid].data();
   double* rb = tid == 0 ? roll_.data() : rbuf_[tid].data();
-  EnergyAcc& acc = acc_[tid];
+  EnergyAcc acc = acc_[tid];  // local copy (registers), written back at the end
   const Vec3* x = pos_.data();
   const Vec3* v = vel_.data();
   const Vec3* w = omg_.data();
@@ -706,14 +708,15 @@ void Simulation::pair_forces(int tid, double t) {
     if constexpr (F::tangential) tb[i] += ti;
     if constexpr (F::rolling) rb[i] += rolli;
   }
+  acc_[tid] = acc;
 }
 
 template <class F>
-void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double phi) {
+void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double phi, EnergyAcc& acc,
+                             double& excursion) {
   const Vec3 x = pos_[i], v = vel_[i], w = omg_[i];
   const double r = rad_[i];
   const int s = spc_[i];
-  EnergyAcc& acc = acc_[tid];
   ContactHist* wh = &whist_[i * nslots_];
   LogHist* wl = F::log ? &wlog_[i * nslots_] : nullptr;
   std::uint32_t mask = wmask_[i];  // bit q: wall slot q touching (avoids loading wh)
@@ -764,7 +767,7 @@ void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double
       const Vec3 rc{x.x * inv * R, x.y * inv * R, x.z};
       contact(kSlotShell, 0, n, rxy + r - R, rc, Vec3{-om * rc.y, om * rc.x, 0.0}, true);
       const double exc = rxy - R;
-      if (exc > texc_[tid]) texc_[tid] = exc;
+      if (exc > excursion) excursion = exc;
     }
     // End caps z = -L/2 and z = +L/2, rotating with the drum.
     const Vec3 vcap{-om * x.y, om * x.x, 0.0};
@@ -773,7 +776,7 @@ void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double
     if (x.z + r > hl || (mask & (1u << kSlotCapHi)))
       contact(kSlotCapHi, 0, Vec3{0, 0, -1}, x.z + r - hl, Vec3{x.x, x.y, hl}, vcap, true);
     const double ez = std::fabs(x.z) - hl;
-    if (ez > texc_[tid]) texc_[tid] = ez;
+    if (ez > excursion) excursion = ez;
     base = 3;
     if (scene_.effects.lifters) {
       const auto& L = m.lifters;
@@ -847,7 +850,11 @@ void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double
 // processed after the region, in thread order (deterministic).
 template <class F>
 void Simulation::run_steps(std::int64_t n) {
-  if (!list_valid_) rebuild();
+  if (!list_valid_) {
+    const double c0 = omp_get_wtime();
+    rebuild();
+    phase_[0].rebuild += omp_get_wtime() - c0;
+  }
   const std::size_t N = pos_.size();
   for (int q = 1; q < nthreads_; ++q) {
     if (fbuf_[q].size() != N) { fbuf_[q].assign(N, Vec3{}); tbuf_[q].assign(N, Vec3{}); rbuf_[q].assign(N, 0.0); }
@@ -858,22 +865,42 @@ void Simulation::run_steps(std::int64_t n) {
   const double t0 = t_, phi0 = phi_;
   const bool init = !forces_valid_;
   double t_end = t0, phi_end = phi0;
-  bool rebuilt_any = false;
 #pragma omp parallel num_threads(nthreads_)
   {
     const int tid = omp_get_thread_num();
+    PhaseTimes& pt = phase_[tid];
+    double clk = omp_get_wtime();
+    // Adds the time since the last mark to a phase.
+    auto mark = [&](double& phase) {
+      const double now = omp_get_wtime();
+      phase += now - clk;
+      clk = now;
+    };
+    const int p0 = part_split_[tid], p1 = part_split_[tid + 1];
     double t = t0, phi = phi0;
-    // Per-particle part D (and the force evaluation without kick at the start).
+    // Part D: the other threads' force buffers, walls, gravity, rolling resistance, and
+    // (kick) the second half kick of the thread's own particles.
     auto part_d = [&](bool kick, double tt, double om, double ph) {
+      if (nthreads_ > 1) {
+        for (int i = p0; i < p1; ++i)
+          for (int q = 1; q < nthreads_; ++q) {
+            frc_[i] += fbuf_[q][i];
+            fbuf_[q][i] = Vec3{};
+            if constexpr (F::tangential) { trq_[i] += tbuf_[q][i]; tbuf_[q][i] = Vec3{}; }
+            if constexpr (F::rolling) { roll_[i] += rbuf_[q][i]; rbuf_[q][i] = 0.0; }
+          }
+        mark(pt.reduce);
+      }
+      if (nslots_ > 0) {
+        EnergyAcc acc = acc_[tid];  // local copies, written back (false sharing)
+        double exc = texc_[tid].v;
+        for (int i = p0; i < p1; ++i) wall_forces<F>(i, tid, tt, om, ph, acc, exc);
+        acc_[tid] = acc;
+        texc_[tid].v = exc;
+        mark(pt.walls);
+      }
       double droll = 0;
-      for (int i = part_split_[tid]; i < part_split_[tid + 1]; ++i) {
-        for (int q = 1; q < nthreads_; ++q) {
-          frc_[i] += fbuf_[q][i];
-          fbuf_[q][i] = Vec3{};
-          if constexpr (F::tangential) { trq_[i] += tbuf_[q][i]; tbuf_[q][i] = Vec3{}; }
-          if constexpr (F::rolling) { roll_[i] += rbuf_[q][i]; rbuf_[q][i] = 0.0; }
-        }
-        if (nslots_ > 0) wall_forces<F>(i, tid, tt, om, ph);
+      for (int i = p0; i < p1; ++i) {
         frc_[i] += mass_[i] * g;
         Vec3 wh{};
         if constexpr (F::rolling) {
@@ -892,26 +919,29 @@ void Simulation::run_steps(std::int64_t n) {
           if constexpr (F::rolling) droll += roll_[i] * dot(wh, omg_[i]) * dt;
         }
       }
-      troll_[tid] += droll;
+      troll_[tid].v += droll;
+      mark(pt.integrate);
     };
-    auto zero_own = [&]() {
-      for (int i = part_split_[tid]; i < part_split_[tid + 1]; ++i) {
+    if (init) {
+      for (int i = p0; i < p1; ++i) {
         frc_[i] = Vec3{};
         trq_[i] = Vec3{};
         roll_[i] = 0.0;
       }
-    };
-    if (init) {
-      zero_own();
 #pragma omp barrier
+      mark(pt.wait);
       pair_forces<F>(tid, t);
+      mark(pt.pairs);
 #pragma omp barrier
+      mark(pt.wait);
       part_d(false, t, drum_speed(t), phi);
 #pragma omp barrier
+      mark(pt.wait);
     }
     for (std::int64_t s = 0; s < n; ++s) {
+      // Part A: first half kick and drift of the thread's particles, force slots zeroed.
       double maxd = 0;
-      for (int i = part_split_[tid]; i < part_split_[tid + 1]; ++i) {
+      for (int i = p0; i < p1; ++i) {
         vel_[i] += (hdt * invm_[i]) * frc_[i];
         omg_[i] += (hdt * invi_[i]) * trq_[i];
         pos_[i] += dt * vel_[i];
@@ -921,22 +951,28 @@ void Simulation::run_steps(std::int64_t n) {
         trq_[i] = Vec3{};
         roll_[i] = 0.0;
       }
-      tdisp_[tid] = maxd;
+      tdisp_[tid].v = maxd;
       phi += drum_speed(t + hdt) * dt;
       t = t0 + static_cast<double>(s + 1) * dt;
+      mark(pt.integrate);
 #pragma omp barrier
+      mark(pt.wait);
       double m = 0;
-      for (int q = 0; q < nthreads_; ++q) m = std::max(m, tdisp_[q]);
+      for (int q = 0; q < nthreads_; ++q) m = std::max(m, tdisp_[q].v);
       if (m > lim) {
-#pragma omp single
+#pragma omp single nowait
         {
           t_rebuild_ = t;
           rebuild();
-          rebuilt_any = true;
+          mark(pt.rebuild);
         }
+#pragma omp barrier
+        mark(pt.wait);
       }
       pair_forces<F>(tid, t);
+      mark(pt.pairs);
 #pragma omp barrier
+      mark(pt.wait);
       part_d(true, t, drum_speed(t), phi);
     }
 #pragma omp single nowait
@@ -945,12 +981,13 @@ void Simulation::run_steps(std::int64_t n) {
       phi_end = phi;
     }
   }
-  (void)rebuilt_any;
   t_ = t_end;
   phi_ = phi_end;
   steps_ += n;
   forces_valid_ = true;
+  const double c0 = omp_get_wtime();
   process_events();
+  phase_[0].events += omp_get_wtime() - c0;
 }
 
 void Simulation::process_events() {
@@ -960,11 +997,11 @@ void Simulation::process_events() {
     energy_.d_tangential += a.d_tangential;
     energy_.d_sliding += a.d_sliding;
     energy_.w_wall += a.w_wall;
-    energy_.d_rolling += troll_[q];
+    energy_.d_rolling += troll_[q].v;
     torque_int_ += a.torque;
     acc_[q] = EnergyAcc{};
-    troll_[q] = 0;
-    max_excursion_ = std::max(max_excursion_, texc_[q]);
+    troll_[q].v = 0;
+    max_excursion_ = std::max(max_excursion_, texc_[q].v);
     for (const auto& e : tev_[q]) emit(q, e);
     tev_[q].clear();
   }
@@ -1096,6 +1133,20 @@ using FlagsOf = Flags<(I & 1) != 0, (I & 2) != 0, (I & 4) != 0, (I & 8) != 0>;
 }
 
 void Simulation::step(std::int64_t n) {
+  // Events and energies are gathered per thread inside a parallel region and processed at
+  // its end; cutting long calls into regions of at most kEventChunk steps, at absolute step
+  // numbers (so that a resumed run cuts where the uninterrupted one did), bounds the event
+  // buffers: memory does not grow with the number of steps.
+  constexpr std::int64_t kEventChunk = 1000;
+  while (n > 0) {
+    const std::int64_t to_boundary = kEventChunk - steps_ % kEventChunk;
+    const std::int64_t m = std::min(n, to_boundary);
+    step_region(m);
+    n -= m;
+  }
+}
+
+void Simulation::step_region(std::int64_t n) {
   const auto& e = scene_.effects;
   const bool log = e.impact_log || scene_.log_all_contacts;
   const int idx = (e.tangential ? 1 : 0) | (e.rolling ? 2 : 0) | (log ? 4 : 0) |

@@ -48,6 +48,24 @@ struct MechanicalEnergy {
   double total() const { return kinetic + potential + elastic; }
 };
 
+// Wall-clock seconds spent per phase of the step loop (issue 4, "where the time goes"),
+// summed over steps; per thread, so that barrier waits show the load imbalance. Measured with
+// omp_get_wtime at phase boundaries (a few clock reads per step, not per particle).
+struct alignas(64) PhaseTimes {
+  double integrate = 0;  // half kicks and drift, gravity, rolling torque
+  double rebuild = 0;    // neighbour search, re-sort, history carry (one thread)
+  double pairs = 0;      // particle-particle contacts (incl. their impact logging)
+  double reduce = 0;     // adding the other threads' force buffers (2+ threads)
+  double walls = 0;      // shell, end caps, lifters, planes (incl. their impact logging)
+  double wait = 0;       // barriers (waiting for the other threads or for the rebuild)
+  double events = 0;     // binning the logged contacts into the spectrum (after each region)
+  double total() const { return integrate + rebuild + pairs + reduce + walls + wait + events; }
+  void add(const PhaseTimes& o) {
+    integrate += o.integrate; rebuild += o.rebuild; pairs += o.pairs; reduce += o.reduce;
+    walls += o.walls; wait += o.wait; events += o.events;
+  }
+};
+
 class Simulation {
  public:
   explicit Simulation(const Scene& scene, int threads = 0);  // threads 0: omp_get_max_threads
@@ -89,6 +107,9 @@ class Simulation {
   const EnergyTotals& energy() const { return energy_; }
   MechanicalEnergy mechanical_energy() const;
   double torque_integral() const { return torque_int_; }  // ∫ motor torque dt, N m s
+  // Phase times of each thread since construction (or reset_phase_times).
+  const std::vector<PhaseTimes>& phase_times() const { return phase_; }
+  void reset_phase_times() { phase_.assign(nthreads_, PhaseTimes{}); }
 
   // Particle state by index (order changes at each rebuild; use ids to follow one).
   std::size_t size() const { return pos_.size(); }
@@ -133,9 +154,11 @@ class Simulation {
   bool find_fault(const FaultLimits& lim, Fault& out) const;
 
  private:
+  void step_region(std::int64_t n);
   template <class F> void run_steps(std::int64_t n);
   template <class F> void pair_forces(int tid, double t);
-  template <class F> void wall_forces(std::size_t i, int tid, double t, double om, double phi);
+  template <class F> void wall_forces(std::size_t i, int tid, double t, double om, double phi,
+                                      EnergyAcc& acc, double& excursion);
   void rebuild();
   void process_events();
   void emit(int tid, const ContactEvent& e);
@@ -175,8 +198,15 @@ class Simulation {
   std::vector<std::vector<Vec3>> fbuf_, tbuf_;
   std::vector<std::vector<double>> rbuf_;
   std::vector<EnergyAcc> acc_;
-  std::vector<std::vector<ContactEvent>> tev_;
-  std::vector<double> tdisp_, texc_, troll_;
+  // Per-thread event buffers and scalars, each on its own cache line (false sharing).
+  struct alignas(64) EventBuf : std::vector<ContactEvent> {};
+  struct alignas(64) PaddedDouble {
+    double v = 0;
+    PaddedDouble(double x = 0) : v(x) {}
+  };
+  std::vector<EventBuf> tev_;
+  std::vector<PaddedDouble> tdisp_, texc_, troll_;
+  std::vector<PhaseTimes> phase_;
   // Rebuild scratch (kept, no allocation per step).
   std::vector<std::int32_t> cell_of_, cell_start_, order_, carried_start_;
   struct Carried { std::int32_t id_a, id_b; ContactHist h; LogHist l; };

@@ -29,7 +29,7 @@ void Simulation::export_state(SimulationState& s) const {
   s.d_rolling = energy_.d_rolling;
   s.torque_int = torque_int_;
   s.max_excursion = max_excursion_;
-  for (const double e : texc_) s.max_excursion = std::max(s.max_excursion, e);
+  for (const auto& e : texc_) s.max_excursion = std::max(s.max_excursion, e.v);
   s.collect_all = collect_all_;
   s.sampling = sampling_;
   s.raw = raw_;
@@ -135,7 +135,7 @@ void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
   for (int q = 0; q < nthreads_; ++q) {
     acc_[q] = EnergyAcc{};
     tev_[q].clear();
-    tdisp_[q] = texc_[q] = troll_[q] = 0.0;
+    tdisp_[q].v = texc_[q].v = troll_[q].v = 0.0;
     if (q > 0) { fbuf_[q].assign(N, Vec3{}); tbuf_[q].assign(N, Vec3{}); rbuf_[q].assign(N, 0.0); }
   }
   forces_valid_ = s.forces_valid;

@@ -1,10 +1,15 @@
 // Throughput of the DEM engine on a Kotake mill (science.md §5) from a spun-up state:
-//   dem_mill_bench CASE STEPS REPEATS [off=EFFECT ...]
+//   dem_mill_bench CASE STEPS REPEATS [off=EFFECT ...] [skin=M[,M...]] [threads=N[,N...]]
 // CASE: 30-3 | 20-3 | 10-3 | 5-3 | 30-6 | 3-1.5. One simulation is prepared (insert, settle
-// PREP_SETTLE s, rotate PREP_SPIN s; defaults 0.3 and 0.5), then 1 and 2 threads are timed
-// in turn on the same state, REPEATS times each, with impact logging on (unless off=).
-// BENCH_ONE_THREAD=1 times 1 thread only. Prints particle-steps per second per run (wall clock, and per CPU second), the medians
-// and the 2-thread speed-up (median of the per-pair ratios).
+// PREP_SETTLE s, rotate PREP_SPIN s; defaults 0.3 and 0.5) and its state exported; every
+// timed block then starts from that same state (import_state), so repeats, thread counts,
+// skins and effect settings all time the same stretch of the same bed. Order: for each
+// repeat, for each skin, for each thread count (default 1,2). Impact logging is on unless
+// off=impact_log. BENCH_ONE_THREAD=1 is threads=1.
+// Prints particle-steps per second per block (wall clock, and per CPU second), the phase
+// profile of the block (Simulation::phase_times, thread 0 and the slowest thread), the
+// medians per configuration and the 2-thread speed-up (median of the per-repeat ratios), and
+// the process's peak RSS at the end.
 #include <omp.h>
 #include <sys/resource.h>
 
@@ -12,6 +17,8 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -26,6 +33,11 @@ double cpu_seconds() {
   getrusage(RUSAGE_SELF, &u);
   return u.ru_utime.tv_sec + 1e-6 * u.ru_utime.tv_usec + u.ru_stime.tv_sec + 1e-6 * u.ru_stime.tv_usec;
 }
+double peak_rss_mib() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss / 1024.0;  // Linux: KiB
+}
 double wall_seconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
@@ -34,6 +46,13 @@ double median(std::vector<double> v) {
   return v.empty() ? 0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
 }
 double env(const char* n, double d) { const char* s = std::getenv(n); return s ? std::atof(s) : d; }
+std::vector<double> list_of(const std::string& s) {
+  std::vector<double> v;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ',')) v.push_back(std::atof(item.c_str()));
+  return v;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -47,47 +66,94 @@ int main(int argc, char** argv) {
   const C* c = nullptr;
   for (const auto& x : cases) if (name == x.n) c = &x;
   if (!c) { std::fprintf(stderr, "unknown case %s\n", name.c_str()); return 2; }
-  Scene s = test::kotake_scene(c->md, c->mn, c->fd, c->fn);
+  const Scene base_scene = test::kotake_scene(c->md, c->mn, c->fd, c->fn);
+  Scene s = base_scene;
   std::string offs;
+  std::vector<double> skins{0.0};  // 0: the scene's default rule
+  std::vector<double> threads{1, 2};
+  if (env("BENCH_ONE_THREAD", 0) != 0) threads = {1};
   for (int a = 4; a < argc; ++a) {
     const std::string off = argv[a];
     if (off == "off=tangential") s.effects.tangential = false;
     else if (off == "off=rolling") s.effects.rolling = false;
     else if (off == "off=impact_log") s.effects.impact_log = false;
+    else if (off.rfind("skin=", 0) == 0) { skins = list_of(off.substr(5)); continue; }
+    else if (off.rfind("threads=", 0) == 0) { threads = list_of(off.substr(8)); continue; }
     else { std::fprintf(stderr, "unknown option %s\n", off.c_str()); return 2; }
     offs += " " + off;
   }
-  Simulation sim(s, 1);  // prepared on 1 thread (robust on a loaded machine)
-  const double t0 = wall_seconds();
-  sim.insert_in_mill(1);
-  sim.step(static_cast<long>(env("PREP_SETTLE", 0.3) / s.dt));
-  sim.start_rotation(sim.time());
-  sim.step(static_cast<long>(env("PREP_SPIN", 0.5) / s.dt));
+  // Prepared with every effect on (the state then holds the impact-log history a logging
+  // kernel reads), on 1 thread.
+  SimulationState prepared;
   Spectrum spec;
-  sim.init_spectrum(spec, 1);
-  sim.begin_sampling(&spec, sim.time(), 1e9, false);
-  std::printf("case %s%s: %zu particles, %ld steps per run, prep %.1f s wall, mean speed %.3f m/s\n",
-              name.c_str(), offs.c_str(), sim.size(), steps, wall_seconds() - t0, sim.mean_speed());
-  std::vector<double> w1, w2, c1, ratio;
-  for (int r = 0; r < repeats; ++r) {
-    double rate[3] = {0, 0, 0};
-    for (int th : {1, 2}) {
-      if (th == 2 && env("BENCH_ONE_THREAD", 0) != 0) continue;
-      sim.set_threads(th);
-      sim.step(1);  // rebuild for the new partition outside the timing
-      const long rb0 = sim.rebuilds();
-      const double a = wall_seconds(), ca = cpu_seconds();
-      sim.step(steps);
-      const double w = wall_seconds() - a, cw = cpu_seconds() - ca;
-      rate[th] = static_cast<double>(steps) * sim.size() / w;
-      const double per_cpu = static_cast<double>(steps) * sim.size() / cw;
-      if (th == 1) { w1.push_back(rate[1]); c1.push_back(per_cpu); } else w2.push_back(rate[2]);
-      std::printf("  repeat %d, %d thread%s: %7.3f M particle-steps/s wall (%.2f s), %7.3f M per CPU-s, %ld rebuilds\n",
-                  r, th, th > 1 ? "s" : " ", rate[th] / 1e6, w, per_cpu / 1e6, sim.rebuilds() - rb0);
-    }
-    if (rate[2] > 0) ratio.push_back(rate[2] / rate[1]);
+  std::size_t np = 0;
+  double prep_speed = 0;
+  const double t0 = wall_seconds();
+  {
+    Simulation sim(base_scene, 1);
+    sim.insert_in_mill(1);
+    sim.step(static_cast<long>(env("PREP_SETTLE", 0.3) / base_scene.dt));
+    sim.start_rotation(sim.time());
+    sim.step(static_cast<long>(env("PREP_SPIN", 0.5) / base_scene.dt));
+    sim.init_spectrum(spec, 1);
+    sim.begin_sampling(&spec, sim.time(), 1e9, false);
+    sim.export_state(prepared);
+    np = sim.size();
+    prep_speed = sim.mean_speed();
   }
-  std::printf("median: 1 thread %.3f M/s (%.3f M per CPU-s), 2 threads %.3f M/s, speed-up %.2f\n",
-              median(w1) / 1e6, median(c1) / 1e6, median(w2) / 1e6, median(ratio));
+  std::printf("case %s%s: %zu particles, %ld steps per block, prep %.1f s wall, mean speed %.3f m/s, "
+              "default skin %.3g m\n",
+              name.c_str(), offs.c_str(), np, steps, wall_seconds() - t0, prep_speed,
+              base_scene.skin_distance());
+  struct Key { double skin; int th; bool operator<(const Key& o) const { return skin != o.skin ? skin < o.skin : th < o.th; } };
+  std::map<Key, std::vector<double>> wall, cpu;
+  std::map<double, std::vector<double>> ratio;
+  for (int r = 0; r < repeats; ++r)
+    for (const double skin : skins) {
+      double rate1 = 0;
+      for (const double thd : threads) {
+        const int th = static_cast<int>(thd);
+        Scene sc = s;
+        if (skin > 0) sc.skin = skin;
+        Simulation sim(sc, th);
+        Spectrum sp = spec;
+        sim.import_state(prepared, &sp);
+        sim.set_threads(th);  // new partition: the list is rebuilt with this scene's skin
+        sim.step(1);          // ... outside the timing
+        sim.reset_phase_times();
+        const long rb0 = sim.rebuilds();
+        const double a = wall_seconds(), ca = cpu_seconds();
+        sim.step(steps);
+        const double w = wall_seconds() - a, cw = cpu_seconds() - ca;
+        const double rate = static_cast<double>(steps) * np / w;
+        const double per_cpu = static_cast<double>(steps) * np / cw;
+        wall[{skin, th}].push_back(rate);
+        cpu[{skin, th}].push_back(per_cpu);
+        if (th == 1) rate1 = rate;
+        else if (th == 2 && rate1 > 0) ratio[skin].push_back(rate / rate1);
+        std::printf("  repeat %d, skin %.3g mm, %d thread%s: %7.3f M particle-steps/s wall (%.2f s), "
+                    "%7.3f M per CPU-s, %ld rebuilds, %zu contacts now\n",
+                    r, 1e3 * sim.scene().skin_distance(), th, th > 1 ? "s" : " ", rate / 1e6, w,
+                    per_cpu / 1e6, sim.rebuilds() - rb0, sim.touching_contacts());
+        const auto& ph = sim.phase_times();
+        for (int q = 0; q < static_cast<int>(ph.size()); ++q) {
+          const PhaseTimes& p = ph[q];
+          const double tot = p.total() > 0 ? p.total() : 1;
+          std::printf("    thread %d: pairs %4.1f %%  walls %4.1f %%  integrate %4.1f %%  rebuild %4.1f %%  "
+                      "reduce %4.1f %%  wait %4.1f %%  events %4.1f %%  (%.2f s)\n",
+                      q, 100 * p.pairs / tot, 100 * p.walls / tot, 100 * p.integrate / tot,
+                      100 * p.rebuild / tot, 100 * p.reduce / tot, 100 * p.wait / tot,
+                      100 * p.events / tot, p.total());
+        }
+      }
+    }
+  for (const auto& [k, v] : wall)
+    std::printf("median: skin %.3g mm, %d thread%s: %.3f M/s wall (%.3f M per CPU-s), n=%zu\n",
+                1e3 * (k.skin > 0 ? k.skin : base_scene.skin_distance()), k.th, k.th > 1 ? "s" : "",
+                median(v) / 1e6, median(cpu[k]) / 1e6, v.size());
+  for (const auto& [skin, v] : ratio)
+    std::printf("median 2-thread speed-up, skin %.3g mm: %.2f\n",
+                1e3 * (skin > 0 ? skin : base_scene.skin_distance()), median(v));
+  std::printf("peak RSS %.1f MiB (%.2f KiB per particle)\n", peak_rss_mib(), peak_rss_mib() * 1024 / np);
   return 0;
 }
