@@ -30,9 +30,11 @@ find_package(tomlplusplus 3 REQUIRED)
 find_package(NLopt REQUIRED)
 find_package(Threads REQUIRED)
 
-# Helper: apply our warning set to a target of ours.
+# Helper: apply our warning set to a target of ours. -fno-math-errno: no code of ours reads
+# errno after a math call, and without it every std::sqrt in the contact kernels carries a
+# branch to the library call that would set errno (results are unchanged).
 function(millsim_target_defaults tgt)
-  target_compile_options(${tgt} PRIVATE ${MILLSIM_WARNINGS})
+  target_compile_options(${tgt} PRIVATE ${MILLSIM_WARNINGS} -fno-math-errno)
   target_include_directories(${tgt} PUBLIC ${PROJECT_SOURCE_DIR})
 endfunction()
 

@@ -129,6 +129,7 @@ Simulation::Simulation(const Scene& scene, int threads) : scene_(scene) {
   texc_.resize(nthreads_);
   troll_.resize(nthreads_);
   phase_.assign(nthreads_, PhaseTimes{});
+  pool_.resize(nthreads_);
 }
 
 void Simulation::set_threads(int threads) {
@@ -143,6 +144,8 @@ void Simulation::set_threads(int threads) {
   texc_.assign(nthreads_, 0.0);
   troll_.assign(nthreads_, 0.0);
   phase_.resize(nthreads_);
+  // The pools of the old partition stay until the rebuild has carried their contacts.
+  if (pool_.size() < static_cast<std::size_t>(nthreads_)) pool_.resize(nthreads_);
   list_valid_ = false;  // rebuild: new partition and buffers (history is carried)
 }
 
@@ -389,17 +392,17 @@ void Simulation::rebuild() {
   const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
   // 1. Contacts in progress, keyed by the pair of particle ids.
   carried_.clear();
-  if (list_valid_ || !hist_.empty()) {
-    for (std::size_t i = 0; i + 1 < row_.size(); ++i)
-      for (int k = row_[i]; k < row_[i + 1]; ++k)
-        if (tflag_[k])
-          carried_.push_back({id_[i], id_[nbr_[k]], hist_[k], logging ? lhist_[k] : LogHist{}});
-  }
+  for_each_touching([&](std::size_t i, int k, const ContactHist& h, const LogHist* l) {
+    carried_.push_back({id_[i], id_[nbr_[k]], h, (logging && l) ? *l : LogHist{}});
+  });
+  pool_.resize(nthreads_);
+  for (auto& P : pool_) P.clear();
   if (N == 0) {
     row_.assign(1, 0);
     nbr_.clear();
-    hist_.clear();
-    lhist_.clear();
+    hidx_.clear();
+    row_split_.assign(nthreads_ + 1, 0);
+    part_split_.assign(nthreads_ + 1, 0);
     list_valid_ = true;
     return;
   }
@@ -428,9 +431,7 @@ void Simulation::rebuild() {
       if (row_.size() != N + 1 || row_split_.size() != static_cast<std::size_t>(nthreads_) + 1) {
         row_.assign(N + 1, 0);
         nbr_.clear();
-        hist_.clear();
-        tflag_.clear();
-        lhist_.clear();
+        hidx_.clear();
         row_split_.assign(nthreads_ + 1, static_cast<int>(N));
         row_split_[0] = 0;
         part_split_.resize(nthreads_ + 1);
@@ -541,10 +542,26 @@ void Simulation::rebuild() {
   }
   row_[N] = static_cast<std::int32_t>(nbr_.size());
   const std::size_t M = nbr_.size();
-  // 5. Carry the history of contacts in progress to their new slots.
-  hist_.resize(M);
-  tflag_.assign(M, 0);
-  if (logging) lhist_.resize(M);
+  // 5. Thread partitions: rows balanced by entries, particles evenly.
+  row_split_.assign(nthreads_ + 1, static_cast<int>(N));
+  part_split_.resize(nthreads_ + 1);
+  row_split_[0] = 0;
+  const double total = static_cast<double>(M) + 2.0 * N;
+  int t = 1;
+  for (std::size_t i = 0; i < N && t < nthreads_; ++i) {
+    const double done = static_cast<double>(row_[i + 1]) + 2.0 * (i + 1);
+    if (done >= total * t / nthreads_) row_split_[t++] = static_cast<int>(i + 1);
+  }
+  for (; t < nthreads_; ++t) row_split_[t] = static_cast<int>(N);
+  for (int q = 0; q <= nthreads_; ++q) part_split_[q] = static_cast<int>(N * q / nthreads_);
+  for (int q = 1; q < nthreads_; ++q) {
+    fbuf_[q].resize(N);
+    tbuf_[q].resize(N);
+    rbuf_[q].resize(N);
+  }
+  // 6. Carry the history of contacts in progress into the pools of the new partition, in
+  // list order (slot q of thread t's pool: its q-th touching entry).
+  hidx_.assign(M, -1);
   if (!carried_.empty()) {
     std::vector<std::int32_t>& cs = carried_start_;
     cs.assign(N + 1, 0);
@@ -556,7 +573,9 @@ void Simulation::rebuild() {
       for (std::size_t k = 0; k < carried_.size(); ++k)
         slot[fill[std::min(carried_[k].id_a, carried_[k].id_b)]++] = static_cast<std::int32_t>(k);
     }
-    for (std::size_t i = 0; i < N; ++i)
+    for (int tt = 0; tt < nthreads_; ++tt) {
+    HistPool& P = pool_[tt];
+    for (int i = row_split_[tt]; i < row_split_[tt + 1]; ++i)
       for (int k = row_[i]; k < row_[i + 1]; ++k) {
         const int a = id_[i], b = id_[nbr_[k]];
         const int l = std::min(a, b), u = std::max(a, b);
@@ -570,13 +589,14 @@ void Simulation::rebuild() {
             hh.fts_prev = -hh.fts_prev;
             hh.f_prev = -hh.f_prev;
           }
-          hist_[k] = hh;
-          tflag_[k] = 1;
-          if (logging) lhist_[k] = c.l;
+          hidx_[k] = static_cast<std::int32_t>(P.h.size());
+          P.h.push_back(hh);
+          if (logging) P.l.push_back(c.l);
           carried_[slot[q]].id_a = -1;  // matched
           break;
         }
       }
+    }
     // A contact whose pair left the list (it separated by more than the skin within one
     // step): end it here, as the pair loop would have.
     bool unmatched = false;
@@ -606,22 +626,13 @@ void Simulation::rebuild() {
       }
     }
   }
-  // 6. Thread partitions: rows balanced by entries, particles evenly.
-  row_split_.assign(nthreads_ + 1, static_cast<int>(N));
-  part_split_.resize(nthreads_ + 1);
-  row_split_[0] = 0;
-  const double total = static_cast<double>(M) + 2.0 * N;
-  int t = 1;
-  for (std::size_t i = 0; i < N && t < nthreads_; ++i) {
-    const double done = static_cast<double>(row_[i + 1]) + 2.0 * (i + 1);
-    if (done >= total * t / nthreads_) row_split_[t++] = static_cast<int>(i + 1);
-  }
-  for (; t < nthreads_; ++t) row_split_[t] = static_cast<int>(N);
-  for (int q = 0; q <= nthreads_; ++q) part_split_[q] = static_cast<int>(N * q / nthreads_);
-  for (int q = 1; q < nthreads_; ++q) {
-    fbuf_[q].resize(N);
-    tbuf_[q].resize(N);
-    rbuf_[q].resize(N);
+  // Room for the contacts that start before the next rebuild (no allocation in the loop in
+  // the steady state: capacity is kept across rebuilds).
+  for (auto& P : pool_) {
+    const std::size_t want = P.h.size() + P.h.size() / 4 + 64;
+    P.h.reserve(want);
+    if (logging) P.l.reserve(want);
+    P.free.reserve(want);
   }
   xref_ = pos_;
   list_valid_ = true;
@@ -642,9 +653,8 @@ void Simulation::pair_forces(int tid, double t) {
   const double* rad = rad_.data();
   const std::int32_t* sp = spc_.data();
   const std::int32_t* nb = nbr_.data();
-  ContactHist* hist = hist_.data();
-  std::uint8_t* tf = tflag_.data();
-  LogHist* lhist = F::log ? lhist_.data() : nullptr;
+  std::int32_t* hx = hidx_.data();
+  HistPool& P = pool_[tid];
   const double dt = dt_;
   const int r0 = row_split_[tid], r1 = row_split_[tid + 1];
   for (int i = r0; i < r1; ++i) {
@@ -661,17 +671,18 @@ void Simulation::pair_forces(int tid, double t) {
       const double rj = rad[j];
       const double sr = ri + rj;
       if (r2 >= sr * sr) {
-        if (tf[k]) {
-          ContactHist& h = hist[k];
-          tf[k] = 0;
+        if (const std::int32_t q = hx[k]; q >= 0) {
+          ContactHist& h = P.h[q];
+          hx[k] = -1;
+          P.free.push_back(q);
           const double dist = std::sqrt(r2);
           const Vec3 n = d * (1.0 / dist);
           const Vec3 vrel = (vi - v[j]) - cross(ri * wi + rj * w[j], n);
-          end_contact<F>(n, vrel, dt, h, F::log ? &lhist[k] : nullptr, acc);
+          end_contact<F>(n, vrel, dt, h, F::log ? &P.l[q] : nullptr, acc);
           if constexpr (F::log) {
             const PairParams& p = ppi[sp[j]];
             if (p.log_type >= 0) {
-              const LogHist& l = lhist[k];
+              const LogHist& l = P.l[q];
               tev_[tid].push_back({l.t_start, t, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak,
                                    id_[i], id_[j], static_cast<std::int16_t>(sp[i]),
                                    static_cast<std::int16_t>(sp[j]),
@@ -686,11 +697,15 @@ void Simulation::pair_forces(int tid, double t) {
       const double delta = sr - dist;
       const Vec3 vrel = (vi - v[j]) - cross(ri * wi + rj * w[j], n);
       const PairParams& p = ppi[sp[j]];
-      ContactHist& h = hist[k];
-      if (!tf[k]) h.touching = 0;  // new contact (the slot may hold stale data)
-      tf[k] = 1;
+      std::int32_t q = hx[k];
+      if (q < 0) {  // new contact: a slot of this thread's pool (stale data: touching = 0)
+        q = P.acquire(F::log);
+        hx[k] = q;
+        P.h[q].touching = 0;
+      }
+      ContactHist& h = P.h[q];
       const ContactOut o = eval_contact<F>(p, n, delta, vrel, dt, t, h,
-                                           F::log ? &lhist[k] : nullptr, acc);
+                                           F::log ? &P.l[q] : nullptr, acc);
       fi += o.force;
       fb[j] -= o.force;
       if constexpr (F::tangential) {
@@ -1068,17 +1083,15 @@ void Simulation::end_sampling() { sampling_ = false; }
 void Simulation::flush_open_contacts() {
   const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
   if (!logging || !list_valid_) return;
-  for (std::size_t i = 0; i + 1 < row_.size(); ++i)
-    for (int k = row_[i]; k < row_[i + 1]; ++k) {
-      if (!tflag_[k]) continue;
+  for_each_touching([&](std::size_t i, int k, const ContactHist&, const LogHist* lp) {
       const int j = nbr_[k];
       const PairParams& p = pp_[spc_[i] * ns_ + spc_[j]];
-      if (p.log_type < 0) continue;
-      const LogHist& l = lhist_[k];
+      if (p.log_type < 0 || lp == nullptr) return;
+      const LogHist& l = *lp;
       emit(0, {l.t_start, t_, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak, id_[i], id_[j],
                static_cast<std::int16_t>(spc_[i]), static_cast<std::int16_t>(spc_[j]),
                static_cast<std::int16_t>(p.log_type)});
-    }
+    });
   for (std::size_t i = 0; i < pos_.size(); ++i)
     for (int q = 0; q < nslots_; ++q) {
       const ContactHist& h = whist_[i * nslots_ + q];
@@ -1095,17 +1108,16 @@ void Simulation::flush_open_contacts() {
 
 std::size_t Simulation::touching_contacts() const {
   std::size_t n = 0;
-  for (const auto f : tflag_) n += f;
+  for (const auto q : hidx_) n += q >= 0 ? 1 : 0;
   for (const auto& h : whist_) n += h.touching ? 1 : 0;
   return n;
 }
 
 std::size_t Simulation::touching_of(int id) const {
   std::size_t n = 0;
-  if (row_.size() == pos_.size() + 1)
-    for (std::size_t i = 0; i < pos_.size(); ++i)
-      for (int k = row_[i]; k < row_[i + 1]; ++k)
-        if (tflag_[k] && (id_[i] == id || id_[nbr_[k]] == id)) ++n;
+  for_each_touching([&](std::size_t i, int k, const ContactHist&, const LogHist*) {
+    if (id_[i] == id || id_[nbr_[k]] == id) ++n;
+  });
   for (std::size_t i = 0; i < pos_.size(); ++i)
     if (id_[i] == id)
       for (int q = 0; q < nslots_; ++q) n += whist_[i * nslots_ + q].touching ? 1 : 0;
@@ -1119,8 +1131,9 @@ MechanicalEnergy Simulation::mechanical_energy() const {
     e.kinetic += 0.5 * mass_[i] * dot(vel_[i], vel_[i]) + 0.5 * inertia_[i] * dot(omg_[i], omg_[i]);
     e.potential -= mass_[i] * dot(g, pos_[i]);
   }
-  for (std::size_t k = 0; k < hist_.size(); ++k)
-    if (tflag_[k]) e.elastic += hist_[k].un + hist_[k].ut_prev;
+  for_each_touching([&](std::size_t, int, const ContactHist& h, const LogHist*) {
+    e.elastic += h.un + h.ut_prev;
+  });
   for (const auto& h : whist_)
     if (h.touching) e.elastic += h.un + h.ut_prev;
   return e;

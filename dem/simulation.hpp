@@ -160,6 +160,22 @@ class Simulation {
   template <class F> void wall_forces(std::size_t i, int tid, double t, double om, double phi,
                                       EnergyAcc& acc, double& excursion);
   void rebuild();
+  // Calls f(i, k, history, log history or nullptr) for every touching list entry, in list
+  // order (rows of thread 0's partition first: the same order as the pair loop's entries).
+  template <class Fn>
+  void for_each_touching(Fn&& f) const {
+    if (hidx_.size() != nbr_.size() || row_split_.empty() ||
+        row_.size() != static_cast<std::size_t>(row_split_.back()) + 1)
+      return;
+    for (std::size_t t = 0; t + 1 < row_split_.size(); ++t) {
+      const HistPool& P = pool_[t];
+      for (int i = row_split_[t]; i < row_split_[t + 1]; ++i)
+        for (int k = row_[i]; k < row_[i + 1]; ++k)
+          if (const std::int32_t q = hidx_[k]; q >= 0)
+            f(static_cast<std::size_t>(i), k, P.h[q],
+              static_cast<std::size_t>(q) < P.l.size() ? &P.l[q] : nullptr);
+    }
+  }
   void process_events();
   void emit(int tid, const ContactEvent& e);
   void bin_event(const ContactEvent& e);
@@ -187,11 +203,31 @@ class Simulation {
   std::vector<LogHist> wlog_;
   std::vector<std::uint32_t> wmask_;  // touching wall slots of each particle (bits)
 
-  // Neighbour list (half, CSR) with aligned history.
+  // Neighbour list (half, CSR). Contact history is kept only for touching pairs, in a pool
+  // per thread: hidx_[k] is the slot of list entry k's contact in the pool of the thread that
+  // owns its row, or -1 (not touching). A rebuild refills the pools in list order, so the
+  // pair loop streams through them; contacts that start between rebuilds take a freed slot.
+  // (Per-entry history arrays were ~10x larger than the touching set and cost a cache miss
+  // per contact.)
   std::vector<std::int32_t> row_, nbr_;
-  std::vector<ContactHist> hist_;   // valid where tflag_ is set
-  std::vector<std::uint8_t> tflag_;  // 1: touching (compact, read for every entry)
-  std::vector<LogHist> lhist_;
+  std::vector<std::int32_t> hidx_;
+  struct alignas(64) HistPool {
+    std::vector<ContactHist> h;
+    std::vector<LogHist> l;         // parallel to h when logging
+    std::vector<std::int32_t> free;
+    std::int32_t acquire(bool log) {
+      if (!free.empty()) {
+        const std::int32_t q = free.back();
+        free.pop_back();
+        return q;
+      }
+      h.emplace_back();
+      if (log) l.emplace_back();
+      return static_cast<std::int32_t>(h.size() - 1);
+    }
+    void clear() { h.clear(); l.clear(); free.clear(); }
+  };
+  std::vector<HistPool> pool_;
   std::vector<int> row_split_;      // thread t: rows [row_split_[t], row_split_[t+1])
   std::vector<int> part_split_;     // thread t: particles for per-particle loops
   // Per-thread buffers (thread 0 writes the main arrays).

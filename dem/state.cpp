@@ -54,9 +54,18 @@ void Simulation::export_state(SimulationState& s) const {
   s.wmask = wmask_;
   s.row = row_;
   s.nbr = nbr_;
-  s.hist = hist_;
-  s.tflag = tflag_;
-  s.lhist = lhist_;
+  // The pools are expanded to arrays aligned with the list (the checkpoint format does not
+  // depend on how the engine stores its history).
+  const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
+  const std::size_t M = nbr_.size();
+  s.hist.assign(M, ContactHist{});
+  s.tflag.assign(M, 0);
+  s.lhist.assign(logging ? M : 0, LogHist{});
+  for_each_touching([&](std::size_t, int k, const ContactHist& h, const LogHist* l) {
+    s.hist[k] = h;
+    s.tflag[k] = 1;
+    if (logging && l) s.lhist[k] = *l;
+  });
   s.row_split = row_split_;
   s.part_split = part_split_;
 }
@@ -77,6 +86,10 @@ void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
       bad("neighbour list arrays of different lengths");
     for (const auto j : s.nbr)
       if (j < 0 || static_cast<std::size_t>(j) >= N) bad("neighbour index out of range");
+    bool split_ok = s.row_split.size() >= 2 && s.row_split.front() == 0 &&
+                    static_cast<std::size_t>(s.row_split.back()) == N;
+    for (std::size_t q = 1; split_ok && q < s.row_split.size(); ++q) split_ok = s.row_split[q] >= s.row_split[q - 1];
+    if (!split_ok) bad("thread partition of the neighbour list out of range");
   }
   for (const auto sp : s.spc)
     if (sp < 0 || sp >= ns_) bad("species index out of range");
@@ -125,13 +138,25 @@ void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
   }
   row_ = s.row;
   nbr_ = s.nbr;
-  hist_ = s.hist;
-  tflag_ = s.tflag;
-  lhist_ = s.lhist;
   const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
-  if (logging && lhist_.size() != nbr_.size()) lhist_.resize(nbr_.size());
   row_split_ = s.row_split;
   part_split_ = s.part_split;
+  // History into the pools of the saved partition, in list order (as a rebuild fills them).
+  hidx_.assign(nbr_.size(), -1);
+  const std::size_t nt_saved = row_split_.empty() ? 0 : row_split_.size() - 1;
+  if (pool_.size() < std::max<std::size_t>(nt_saved, nthreads_)) pool_.resize(std::max<std::size_t>(nt_saved, nthreads_));
+  for (auto& P : pool_) P.clear();
+  if (s.list_valid && nt_saved > 0 && static_cast<std::size_t>(row_split_.back()) + 1 == row_.size())
+    for (std::size_t t = 0; t < nt_saved; ++t) {
+      HistPool& P = pool_[t];
+      for (int i = row_split_[t]; i < row_split_[t + 1]; ++i)
+        for (int k = row_[i]; k < row_[i + 1]; ++k) {
+          if (!s.tflag[k]) continue;
+          hidx_[k] = static_cast<std::int32_t>(P.h.size());
+          P.h.push_back(s.hist[k]);
+          if (logging) P.l.push_back(s.lhist.empty() ? LogHist{} : s.lhist[k]);
+        }
+    }
   for (int q = 0; q < nthreads_; ++q) {
     acc_[q] = EnergyAcc{};
     tev_[q].clear();
@@ -212,14 +237,12 @@ bool Simulation::find_fault(const FaultLimits& lim, Fault& out) const {
     }
   }
   if (list_valid_ && row_.size() == N + 1)
-    for (std::size_t i = 0; i < N; ++i)
-      for (int k = row_[i]; k < row_[i + 1]; ++k) {
-        if (!tflag_[k]) continue;
-        const std::size_t j = static_cast<std::size_t>(nbr_[k]);
-        const double d = norm(pos_[i] - pos_[j]);
-        const double f = (rad_[i] + rad_[j] - d) / std::min(rad_[i], rad_[j]);
-        if (f > worst) { worst = f; wa = id_[i]; wb = id_[j]; }
-      }
+    for_each_touching([&](std::size_t i, int k, const ContactHist&, const LogHist*) {
+      const std::size_t j = static_cast<std::size_t>(nbr_[k]);
+      const double d = norm(pos_[i] - pos_[j]);
+      const double f = (rad_[i] + rad_[j] - d) / std::min(rad_[i], rad_[j]);
+      if (f > worst) { worst = f; wa = id_[i]; wb = id_[j]; }
+    });
   out.value = worst;
   if (worst > lim.max_overlap_fraction) {
     out.kind = Fault::Kind::Overlap;
