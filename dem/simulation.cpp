@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -474,23 +475,41 @@ void Simulation::rebuild() {
     permute(omg_, order_, 1, scratch_v_);
     permute(frc_, order_, 1, scratch_v_);
     permute(trq_, order_, 1, scratch_v_);
-    std::vector<double> td;
-    permute(rad_, order_, 1, td);
-    permute(invm_, order_, 1, td);
-    permute(invi_, order_, 1, td);
-    permute(mass_, order_, 1, td);
-    permute(inertia_, order_, 1, td);
-    std::vector<std::int32_t> ti;
-    permute(spc_, order_, 1, ti);
-    permute(id_, order_, 1, ti);
-    permute(cell_of_, order_, 1, ti);
+    permute(spc_, order_, 1, scratch_i_);
+    permute(id_, order_, 1, scratch_i_);
+    permute(cell_of_, order_, 1, scratch_i_);
+    // Per-species constants: gathered from the species tables (cheaper than five permutes).
+    for (std::size_t i = 0; i < N; ++i) {
+      const int sp = spc_[i];
+      rad_[i] = scene_.species[sp].radius;
+      mass_[i] = spmass_[sp];
+      inertia_[i] = spinertia_[sp];
+      invm_[i] = 1.0 / spmass_[sp];
+      invi_[i] = 1.0 / spinertia_[sp];
+    }
     if (nslots_ > 0) {
-      std::vector<std::uint32_t> tm;
-      permute(wmask_, order_, 1, tm);
-      std::vector<ContactHist> th;
-      permute(whist_, order_, nslots_, th);
-      std::vector<LogHist> tl;
-      permute(wlog_, order_, nslots_, tl);
+      // Wall history: only the touching slots (mask bits) carry data; the others need only
+      // touching = 0 (eval_contact starts a new contact from scratch).
+      const std::size_t ns = static_cast<std::size_t>(nslots_);
+      scratch_h_.resize(N * ns);
+      scratch_l_.resize(logging ? N * ns : 0);
+      scratch_m_.resize(N);
+      for (std::size_t k = 0; k < N; ++k) {
+        const std::size_t src = static_cast<std::size_t>(order_[k]);
+        const std::uint32_t mask = wmask_[src];
+        scratch_m_[k] = mask;
+        for (std::size_t q = 0; q < ns; ++q) {
+          if (mask & (1u << q)) {
+            scratch_h_[k * ns + q] = whist_[src * ns + q];
+            if (logging) scratch_l_[k * ns + q] = wlog_[src * ns + q];
+          } else {
+            scratch_h_[k * ns + q].touching = 0;
+          }
+        }
+      }
+      whist_.swap(scratch_h_);
+      wmask_.swap(scratch_m_);
+      if (logging) wlog_.swap(scratch_l_);
     }
   }
   // 4. Half list. Small-small pairs: own cell (j > i) + 13 forward cells (all j > i).
@@ -542,48 +561,78 @@ void Simulation::rebuild() {
   }
   row_[N] = static_cast<std::int32_t>(nbr_.size());
   const std::size_t M = nbr_.size();
-  // 5. Thread partitions: rows balanced by entries, particles evenly.
-  row_split_.assign(nthreads_ + 1, static_cast<int>(N));
-  part_split_.resize(nthreads_ + 1);
-  row_split_[0] = 0;
-  const double total = static_cast<double>(M) + 2.0 * N;
-  int t = 1;
-  for (std::size_t i = 0; i < N && t < nthreads_; ++i) {
-    const double done = static_cast<double>(row_[i + 1]) + 2.0 * (i + 1);
-    if (done >= total * t / nthreads_) row_split_[t++] = static_cast<int>(i + 1);
-  }
-  for (; t < nthreads_; ++t) row_split_[t] = static_cast<int>(N);
-  for (int q = 0; q <= nthreads_; ++q) part_split_[q] = static_cast<int>(N * q / nthreads_);
-  for (int q = 1; q < nthreads_; ++q) {
-    fbuf_[q].resize(N);
-    tbuf_[q].resize(N);
-    rbuf_[q].resize(N);
-  }
-  // 6. Carry the history of contacts in progress into the pools of the new partition, in
-  // list order (slot q of thread t's pool: its q-th touching entry).
-  hidx_.assign(M, -1);
+  // 5. Match the contacts in progress to their new list entries: cidx_[k] = index in
+  // carried_, or -1.
+  cidx_.assign(M, -1);
   if (!carried_.empty()) {
     std::vector<std::int32_t>& cs = carried_start_;
     cs.assign(N + 1, 0);
     for (const auto& c : carried_) ++cs[std::min(c.id_a, c.id_b) + 1];
     for (std::size_t i = 0; i < N; ++i) cs[i + 1] += cs[i];
-    std::vector<std::int32_t> slot(carried_.size());
+    carried_slot_.resize(carried_.size());
     {
-      std::vector<std::int32_t> fill(cs.begin(), cs.end() - 1);
+      scratch_i_.assign(cs.begin(), cs.end() - 1);
       for (std::size_t k = 0; k < carried_.size(); ++k)
-        slot[fill[std::min(carried_[k].id_a, carried_[k].id_b)]++] = static_cast<std::int32_t>(k);
+        carried_slot_[scratch_i_[std::min(carried_[k].id_a, carried_[k].id_b)]++] = static_cast<std::int32_t>(k);
     }
-    for (int tt = 0; tt < nthreads_; ++tt) {
-    HistPool& P = pool_[tt];
-    for (int i = row_split_[tt]; i < row_split_[tt + 1]; ++i)
+    for (std::size_t i = 0; i < N; ++i)
       for (int k = row_[i]; k < row_[i + 1]; ++k) {
         const int a = id_[i], b = id_[nbr_[k]];
         const int l = std::min(a, b), u = std::max(a, b);
         for (int q = cs[l]; q < cs[l + 1]; ++q) {
-          const Carried& c = carried_[slot[q]];
+          const Carried& c = carried_[carried_slot_[q]];
           if (std::max(c.id_a, c.id_b) != u) continue;
+          cidx_[k] = carried_slot_[q];
+          break;
+        }
+      }
+  }
+  // 6. Thread partitions, balanced by an estimate of the work: rows (pair loop) by list
+  // entries, touching contacts and particles; particles (walls, integration) by count and
+  // touching wall contacts. Deterministic: it depends on the state only, not on timings.
+  constexpr double kEntryCost = 1, kContactCost = 20, kRowCost = 4, kParticleCost = 4, kWallCost = 20;
+  row_split_.assign(nthreads_ + 1, static_cast<int>(N));
+  part_split_.assign(nthreads_ + 1, static_cast<int>(N));
+  row_split_[0] = part_split_[0] = 0;
+  if (nthreads_ > 1) {
+    auto row_cost = [&](std::size_t i) {
+      double c = kRowCost + kEntryCost * (row_[i + 1] - row_[i]);
+      for (int k = row_[i]; k < row_[i + 1]; ++k) c += cidx_[k] >= 0 ? kContactCost : 0.0;
+      return c;
+    };
+    auto part_cost = [&](std::size_t i) {
+      return kParticleCost + kWallCost * std::popcount(nslots_ > 0 ? wmask_[i] : 0u);
+    };
+    auto split = [&](std::vector<int>& out, auto cost) {
+      double total = 0;
+      for (std::size_t i = 0; i < N; ++i) total += cost(i);
+      double done = 0;
+      int tt = 1;
+      for (std::size_t i = 0; i < N && tt < nthreads_; ++i) {
+        done += cost(i);
+        while (tt < nthreads_ && done >= total * tt / nthreads_) out[tt++] = static_cast<int>(i + 1);
+      }
+    };
+    split(row_split_, row_cost);
+    split(part_split_, part_cost);
+  }
+  for (int q = 1; q < nthreads_; ++q) {
+    fbuf_[q].resize(N);
+    tbuf_[q].resize(N);
+    rbuf_[q].resize(N);
+  }
+  // 7. Carry the history of the matched contacts into the pools of the new partition, in
+  // list order (slot q of thread t's pool: its q-th touching entry).
+  hidx_.assign(M, -1);
+  if (!carried_.empty()) {
+    for (int tt = 0; tt < nthreads_; ++tt) {
+      HistPool& P = pool_[tt];
+      for (int i = row_split_[tt]; i < row_split_[tt + 1]; ++i)
+        for (int k = row_[i]; k < row_[i + 1]; ++k) {
+          if (cidx_[k] < 0) continue;
+          Carried& c = carried_[cidx_[k]];
           ContactHist hh = c.h;
-          if (c.id_a != a) {  // orientation flipped: vectors are "on a"
+          if (c.id_a != id_[i]) {  // orientation flipped: vectors are "on a"
             hh.spring = -hh.spring;
             hh.ftd_prev = -hh.ftd_prev;
             hh.fts_prev = -hh.fts_prev;
@@ -592,12 +641,10 @@ void Simulation::rebuild() {
           hidx_[k] = static_cast<std::int32_t>(P.h.size());
           P.h.push_back(hh);
           if (logging) P.l.push_back(c.l);
-          carried_[slot[q]].id_a = -1;  // matched
-          break;
+          c.id_a = -1;  // matched
         }
-      }
     }
-    // A contact whose pair left the list (it separated by more than the skin within one
+  // A contact whose pair left the list (it separated by more than the skin within one
     // step): end it here, as the pair loop would have.
     bool unmatched = false;
     for (const auto& c : carried_) unmatched |= c.id_a >= 0;

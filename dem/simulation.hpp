@@ -248,6 +248,11 @@ class Simulation {
   struct Carried { std::int32_t id_a, id_b; ContactHist h; LogHist l; };
   std::vector<Carried> carried_;
   std::vector<Vec3> scratch_v_;
+  std::vector<std::int32_t> scratch_i_;
+  std::vector<std::int32_t> cidx_, carried_slot_;
+  std::vector<std::uint32_t> scratch_m_;
+  std::vector<ContactHist> scratch_h_;
+  std::vector<LogHist> scratch_l_;
 
   bool forces_valid_ = false, list_valid_ = false;
   double t_rebuild_ = 0;  // time of the step a rebuild happens in

@@ -10,6 +10,7 @@
 // kind is left behind (no .h5, .csv, .partial).
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
@@ -63,7 +64,8 @@ TEST_P(BadInput, RefusedWithClearErrorAndNoOutput) {
   const BadCase& c = GetParam();
   ASSERT_FALSE(c.command.empty()) << c.file << ": no '# command:' header";
   ASSERT_FALSE(c.expects.empty()) << c.file << ": no '# expect:' header";
-  const fs::path dir = fs::temp_directory_path() / ("millsim_bad_" + fs::path(c.file).stem().string());
+  const fs::path dir = fs::temp_directory_path() / ("millsim_bad_" + fs::path(c.file).stem().string() + "_" +
+                                                   std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string cmd = "cd '" + dir.string() + "' && CI=true '" MILLSIM_EXE "' " + c.command + " '" +

@@ -9,6 +9,8 @@
 #include <fstream>
 #include <string>
 
+#include <unistd.h>
+
 #include "apps/io/case.hpp"
 #include "apps/io/h5.hpp"
 #include "apps/pbm_case.hpp"
@@ -26,7 +28,12 @@ struct CmdRun {
 };
 
 CmdRun run_case(const std::string& name, const std::string& extra = "") {
-  const fs::path dir = fs::temp_directory_path() / ("millsim_test_pbm_" + name);
+  // One directory per test and process: tests run in parallel (ctest -j) and several builds
+  // may test at once on one machine.
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  const fs::path dir = fs::temp_directory_path() /
+                       ("millsim_test_pbm_" + name + "_" + std::string(info ? info->name() : "x") + "_" +
+                        std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   CmdRun r;
