@@ -80,7 +80,10 @@ double Scene::skin_distance() const {
   if (skin > 0) return skin;
   double rmin = std::numeric_limits<double>::infinity();
   for (const auto& sp : species) rmin = std::min(rmin, sp.radius);
-  return 0.15 * 2.0 * rmin;
+  // 0.5 x the smallest diameter: measured on the Kotake mills 30-3 and 5-3 (docs/performance.md,
+  // skin scan): 0.15 d rebuilt the list every 15-30 steps and the serial rebuild then limited
+  // 2 threads; 0.5 d was the fastest on 1 and 2 threads (1 mm and 2 mm within 5 %).
+  return 0.5 * 2.0 * rmin;
 }
 
 std::vector<int> Scene::feed_species_by_class() const {

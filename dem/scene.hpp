@@ -108,7 +108,7 @@ struct Scene {
   double dt = 0.0;                    // s; 0: dt_rayleigh_fraction * T_R
   double dt_rayleigh_fraction = 0.2;  // used when dt == 0
   double dt_limit_fraction = 0.3;     // refuse dt > dt_limit_fraction * T_R (docs/accuracy.md: 0.4 biases k on 30-3)
-  double skin = 0.0;                  // m, Verlet skin; 0: 0.15 * smallest diameter
+  double skin = 0.0;                  // m, Verlet skin; 0: 0.5 * smallest diameter
   std::uint64_t seed = 1;
   Procedure procedure;
   bool log_all_contacts = false;      // impact scenes: log media contacts too
