@@ -10,6 +10,7 @@
 #include <sstream>
 #include <string>
 
+#include "apps/checkpoint.hpp"
 #include "apps/dem_case.hpp"
 #include "apps/io/case.hpp"
 #include "dem/run.hpp"
@@ -50,6 +51,10 @@ TEST(DemCase, ShippedCasesParse) {
     SCOPED_TRACE(k.name);
     const io::Case c = io::Case::load(kSrc + "/cases/kotake/" + k.name + ".toml");
     const dem::Scene s = app::read_dem_scene(c);
+    // The guards as `millsim dem` reads them: raised to 0.9 R for these soft mills (the case
+    // file's comment gives the Hertz estimate).
+    const app::CheckpointSettings ck = app::read_checkpoint_settings(c);
+    EXPECT_DOUBLE_EQ(ck.limits.max_overlap_fraction, 0.9);
     c.ignore("coupling");  // read by millsim k / run (tests/coupling); here only the scene
     c.finish();
     ASSERT_EQ(s.species.size(), 2u);
