@@ -616,7 +616,7 @@ void Simulation::rebuild() {
     split(row_split_, row_cost);
     split(part_split_, part_cost);
   }
-  for (int q = 1; q < nthreads_; ++q) {
+  for (int q = 0; q < nthreads_ && nthreads_ > 1; ++q) {
     fbuf_[q].resize(N);
     tbuf_[q].resize(N);
     rbuf_[q].resize(N);
@@ -690,9 +690,14 @@ void Simulation::rebuild() {
 
 template <class F>
 void Simulation::pair_forces(int tid, double t) {
-  Vec3* fb = tid == 0 ? frc_.data() : fbuf_[tid].data();
-  Vec3* tb = tid == 0 ? trq_.data() : tbuf_[tid].data();
-  double* rb = tid == 0 ? roll_.data() : rbuf_[tid].data();
+  // One thread: straight into the particle arrays. Several: every thread (thread 0 too) into
+  // its own buffer, so the particle arrays' cache lines are written only by the thread that
+  // owns the particle (part A/D); thread 0 writing them for other threads' particles made
+  // their lines move between the cores every step.
+  const bool direct = nthreads_ == 1;
+  Vec3* fb = direct ? frc_.data() : fbuf_[tid].data();
+  Vec3* tb = direct ? trq_.data() : tbuf_[tid].data();
+  double* rb = direct ? roll_.data() : rbuf_[tid].data();
   EnergyAcc acc = acc_[tid];  // local copy (registers), written back at the end
   const Vec3* x = pos_.data();
   const Vec3* v = vel_.data();
@@ -918,7 +923,7 @@ void Simulation::run_steps(std::int64_t n) {
     phase_[0].rebuild += omp_get_wtime() - c0;
   }
   const std::size_t N = pos_.size();
-  for (int q = 1; q < nthreads_; ++q) {
+  for (int q = 0; q < nthreads_ && nthreads_ > 1; ++q) {
     if (fbuf_[q].size() != N) { fbuf_[q].assign(N, Vec3{}); tbuf_[q].assign(N, Vec3{}); rbuf_[q].assign(N, 0.0); }
   }
   const Vec3 g = scene_.effects.gravity ? scene_.gravity : Vec3{};
@@ -940,12 +945,12 @@ void Simulation::run_steps(std::int64_t n) {
     };
     const int p0 = part_split_[tid], p1 = part_split_[tid + 1];
     double t = t0, phi = phi0;
-    // Part D: the other threads' force buffers, walls, gravity, rolling resistance, and
+    // Part D: the threads' force buffers, walls, gravity, rolling resistance, and
     // (kick) the second half kick of the thread's own particles.
     auto part_d = [&](bool kick, double tt, double om, double ph) {
       if (nthreads_ > 1) {
         for (int i = p0; i < p1; ++i)
-          for (int q = 1; q < nthreads_; ++q) {
+          for (int q = 0; q < nthreads_; ++q) {  // frc_[i] is 0 here (part A): same sum
             frc_[i] += fbuf_[q][i];
             fbuf_[q][i] = Vec3{};
             if constexpr (F::tangential) { trq_[i] += tbuf_[q][i]; tbuf_[q][i] = Vec3{}; }

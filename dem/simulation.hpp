@@ -110,6 +110,10 @@ class Simulation {
   // Phase times of each thread since construction (or reset_phase_times).
   const std::vector<PhaseTimes>& phase_times() const { return phase_; }
   void reset_phase_times() { phase_.assign(nthreads_, PhaseTimes{}); }
+  // Thread partitions of the current list: thread t owns rows [row_split[t], row_split[t+1])
+  // of the pair loop and particles [particle_split[t], particle_split[t+1]) (walls, integration).
+  const std::vector<int>& row_split() const { return row_split_; }
+  const std::vector<int>& particle_split() const { return part_split_; }
 
   // Particle state by index (order changes at each rebuild; use ids to follow one).
   std::size_t size() const { return pos_.size(); }

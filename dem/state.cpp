@@ -161,7 +161,7 @@ void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
     acc_[q] = EnergyAcc{};
     tev_[q].clear();
     tdisp_[q].v = texc_[q].v = troll_[q].v = 0.0;
-    if (q > 0) { fbuf_[q].assign(N, Vec3{}); tbuf_[q].assign(N, Vec3{}); rbuf_[q].assign(N, 0.0); }
+    if (nthreads_ > 1) { fbuf_[q].assign(N, Vec3{}); tbuf_[q].assign(N, Vec3{}); rbuf_[q].assign(N, 0.0); }
   }
   forces_valid_ = s.forces_valid;
   // The saved list is used as it is (same summation order). With another thread count the

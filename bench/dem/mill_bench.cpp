@@ -135,6 +135,13 @@ int main(int argc, char** argv) {
                     "%7.3f M per CPU-s, %ld rebuilds, %zu contacts now\n",
                     r, 1e3 * sim.scene().skin_distance(), th, th > 1 ? "s" : " ", rate / 1e6, w,
                     per_cpu / 1e6, sim.rebuilds() - rb0, sim.touching_contacts());
+        if (th > 1) {
+          std::printf("    partition: rows");
+          for (const int v : sim.row_split()) std::printf(" %d", v);
+          std::printf(", particles");
+          for (const int v : sim.particle_split()) std::printf(" %d", v);
+          std::printf("\n");
+        }
         const auto& ph = sim.phase_times();
         for (int q = 0; q < static_cast<int>(ph.size()); ++q) {
           const PhaseTimes& p = ph[q];
