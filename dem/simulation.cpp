@@ -174,6 +174,23 @@ int Simulation::add_particle(int s, const Vec3& x, const Vec3& v, const Vec3& w)
   return id;
 }
 
+void Simulation::gather_species_constants() {
+  const std::size_t N = spc_.size();
+  rad_.resize(N);
+  mass_.resize(N);
+  inertia_.resize(N);
+  invm_.resize(N);
+  invi_.resize(N);
+  for (std::size_t i = 0; i < N; ++i) {
+    const int sp = spc_[i];
+    rad_[i] = scene_.species[sp].radius;
+    mass_[i] = spmass_[sp];
+    inertia_[i] = spinertia_[sp];
+    invm_[i] = 1.0 / spmass_[sp];
+    invi_[i] = 1.0 / spinertia_[sp];
+  }
+}
+
 std::size_t Simulation::index_of(int id) const {
   for (std::size_t i = 0; i < id_.size(); ++i)
     if (id_[i] == id) return i;
@@ -478,15 +495,7 @@ void Simulation::rebuild() {
     permute(spc_, order_, 1, scratch_i_);
     permute(id_, order_, 1, scratch_i_);
     permute(cell_of_, order_, 1, scratch_i_);
-    // Per-species constants: gathered from the species tables (cheaper than five permutes).
-    for (std::size_t i = 0; i < N; ++i) {
-      const int sp = spc_[i];
-      rad_[i] = scene_.species[sp].radius;
-      mass_[i] = spmass_[sp];
-      inertia_[i] = spinertia_[sp];
-      invm_[i] = 1.0 / spmass_[sp];
-      invi_[i] = 1.0 / spinertia_[sp];
-    }
+    gather_species_constants();  // cheaper than five permutes
     if (nslots_ > 0) {
       // Wall history: only the touching slots (mask bits) carry data; the others need only
       // touching = 0 (eval_contact starts a new contact from scratch).

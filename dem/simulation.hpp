@@ -164,6 +164,9 @@ class Simulation {
   template <class F> void wall_forces(std::size_t i, int tid, double t, double om, double phi,
                                       EnergyAcc& acc, double& excursion);
   void rebuild();
+  // rad_, mass_, inertia_, invm_, invi_ from spc_ and the species tables (same expressions as
+  // add_particle).
+  void gather_species_constants();
   // Calls f(i, k, history, log history or nullptr) for every touching list entry, in list
   // order (rows of thread 0's partition first: the same order as the pair loop's entries).
   template <class Fn>

@@ -123,19 +123,7 @@ void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
   wlog_ = s.wlog;
   wmask_ = s.wmask;
   // Per-species constants from the scene (the same expressions as add_particle).
-  rad_.resize(N);
-  mass_.resize(N);
-  inertia_.resize(N);
-  invm_.resize(N);
-  invi_.resize(N);
-  for (std::size_t i = 0; i < N; ++i) {
-    const int sp = spc_[i];
-    rad_[i] = scene_.species[sp].radius;
-    mass_[i] = spmass_[sp];
-    inertia_[i] = spinertia_[sp];
-    invm_[i] = 1.0 / spmass_[sp];
-    invi_[i] = 1.0 / spinertia_[sp];
-  }
+  gather_species_constants();
   row_ = s.row;
   nbr_ = s.nbr;
   const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
