@@ -724,11 +724,31 @@ void Simulation::pair_forces(int tid, double t) {
     const PairParams* ppi = &pp_[static_cast<std::size_t>(sp[i]) * ns_];
     Vec3 fi{}, ti{};
     double rolli = 0;
+    // Two passes per chunk of the row: (1) distances of all entries, branch-free, keeping
+    // the entries that touch or have history (the touching test is data-dependent: as a
+    // branch it was mispredicted on a large share of the entries); (2) the contacts, in list
+    // order (the same order of summation as one pass: results are bit-identical).
+    constexpr int kChunk = 64;
+    std::int32_t cand[kChunk];
+    double cr2[kChunk];
     const int k1 = row_[i + 1];
-    for (int k = row_[i]; k < k1; ++k) {
+    for (int kb = row_[i]; kb < k1; kb += kChunk) {
+    const int ke = std::min(k1, kb + kChunk);
+    int nc = 0;
+    for (int k = kb; k < ke; ++k) {
       const int j = nb[k];
       const Vec3 d = xi - x[j];
       const double r2 = dot(d, d);
+      const double sr = ri + rad[j];
+      cand[nc] = k;
+      cr2[nc] = r2;
+      nc += static_cast<int>((r2 < sr * sr) | (hx[k] >= 0));
+    }
+    for (int u = 0; u < nc; ++u) {
+      const int k = cand[u];
+      const int j = nb[k];
+      const Vec3 d = xi - x[j];
+      const double r2 = cr2[u];
       const double rj = rad[j];
       const double sr = ri + rj;
       if (r2 >= sr * sr) {
@@ -779,6 +799,7 @@ void Simulation::pair_forces(int tid, double t) {
         rolli += m * ri;
         rb[j] += m * rj;
       }
+    }
     }
     fb[i] += fi;
     if constexpr (F::tangential) tb[i] += ti;
@@ -970,7 +991,31 @@ void Simulation::run_steps(std::int64_t n) {
       if (nslots_ > 0) {
         EnergyAcc acc = acc_[tid];  // local copies, written back (false sharing)
         double exc = texc_[tid].v;
-        for (int i = p0; i < p1; ++i) wall_forces<F>(i, tid, tt, om, ph, acc, exc);
+        if (scene_.mill.enabled && scene_.planes.empty()) {
+          // Mill only: a branch-free pass picks the particles near the shell, a lifter or an
+          // end cap, or touching a wall (the tests of wall_forces, same expressions); only
+          // those are visited. Most of the bed is in none: visiting them was a branchy pass.
+          const auto& m = scene_.mill;
+          const double R = m.radius, hl = 0.5 * m.length;
+          const double Rl = scene_.effects.lifters ? R - m.lifters.height : R;
+          constexpr int kChunk = 256;
+          int cand[kChunk];
+          for (int ib = p0; ib < p1; ib += kChunk) {
+            const int ie = std::min(p1, ib + kChunk);
+            int nc = 0;
+            for (int i = ib; i < ie; ++i) {
+              const Vec3 xi = pos_[i];
+              const double r = rad_[i];
+              const double rxy2 = xi.x * xi.x + xi.y * xi.y;
+              cand[nc] = i;
+              nc += static_cast<int>((wmask_[i] != 0) | (rxy2 > (R - r) * (R - r)) |
+                                     (rxy2 > (Rl - r) * (Rl - r)) | (xi.z - r < -hl) | (xi.z + r > hl));
+            }
+            for (int u = 0; u < nc; ++u) wall_forces<F>(cand[u], tid, tt, om, ph, acc, exc);
+          }
+        } else {
+          for (int i = p0; i < p1; ++i) wall_forces<F>(i, tid, tt, om, ph, acc, exc);
+        }
         acc_[tid] = acc;
         texc_[tid].v = exc;
         mark(pt.walls);

@@ -1,3 +1,3 @@
 add_executable(dem_mill_bench mill_bench.cpp)
 millsim_target_defaults(dem_mill_bench)
-target_link_libraries(dem_mill_bench PRIVATE millsim_dem)
+target_link_libraries(dem_mill_bench PRIVATE millsim_dem millsim_io)

@@ -5,7 +5,9 @@
 // timed block then starts from that same state (import_state), so repeats, thread counts,
 // skins and effect settings all time the same stretch of the same bed. Order: for each
 // repeat, for each skin, for each thread count (default 1,2). Impact logging is on unless
-// off=impact_log. BENCH_ONE_THREAD=1 is threads=1.
+// off=impact_log. BENCH_ONE_THREAD=1 is threads=1. PREP_CACHE=FILE keeps the prepared state
+// in FILE (an HDF5 checkpoint, apps/checkpoint.hpp): written after preparing, read instead of
+// preparing when it exists for the same case and prep times (for profiling sessions).
 // Prints particle-steps per second per block (wall clock, and per CPU second), the phase
 // profile of the block (Simulation::phase_times, thread 0 and the slowest thread), the
 // medians per configuration and the 2-thread speed-up (median of the per-repeat ratios), and
@@ -22,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "apps/checkpoint.hpp"
 #include "dem/run.hpp"
 #include "tests/dem/dem_test_util.hpp"
 
@@ -89,7 +92,23 @@ int main(int argc, char** argv) {
   std::size_t np = 0;
   double prep_speed = 0;
   const double t0 = wall_seconds();
-  {
+  const char* cache = std::getenv("PREP_CACHE");
+  const std::string cache_key = "mill_bench " + name + " settle " + std::to_string(env("PREP_SETTLE", 0.3)) +
+                                " spin " + std::to_string(env("PREP_SPIN", 0.5));
+  bool loaded = false;
+  std::FILE* cf = cache ? std::fopen(cache, "rb") : nullptr;
+  if (cf) {
+    std::fclose(cf);
+    MillCheckpoint ck = millsim::app::read_checkpoint(cache, cache_key);
+    prepared = std::move(ck.sim);
+    spec = std::move(ck.progress.spectrum);
+    Simulation sim(base_scene, 1);
+    sim.import_state(prepared, &spec);
+    np = sim.size();
+    prep_speed = sim.mean_speed();
+    loaded = true;
+  }
+  if (!loaded) {
     Simulation sim(base_scene, 1);
     sim.insert_in_mill(1);
     sim.step(static_cast<long>(env("PREP_SETTLE", 0.3) / base_scene.dt));
@@ -100,6 +119,13 @@ int main(int argc, char** argv) {
     sim.export_state(prepared);
     np = sim.size();
     prep_speed = sim.mean_speed();
+    if (cache) {
+      MillCheckpoint ck;
+      ck.sim = prepared;
+      ck.progress.spectrum = spec;
+      ck.progress.n_particles = static_cast<std::int64_t>(np);
+      millsim::app::write_checkpoint(cache, ck, cache_key);
+    }
   }
   std::printf("case %s%s: %zu particles, %ld steps per block, prep %.1f s wall, mean speed %.3f m/s, "
               "default skin %.3g m\n",
