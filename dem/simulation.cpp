@@ -1021,23 +1021,38 @@ void Simulation::run_steps(std::int64_t n) {
         mark(pt.walls);
       }
       double droll = 0;
-      for (int i = p0; i < p1; ++i) {
-        frc_[i] += mass_[i] * g;
-        Vec3 wh{};
-        if constexpr (F::rolling) {
-          // Eq. 15, type A: constant torque opposing the particle's own rotation, the sum of
-          // mu_r |F_n| R over its contacts.
-          const double wn = norm(omg_[i]);
-          if (wn > 0 && roll_[i] > 0) {
-            wh = omg_[i] * (1.0 / wn);
-            trq_[i] -= roll_[i] * wh;
+      {
+        // Local restrict pointers: the arrays do not alias (members, the compiler cannot know).
+        Vec3* __restrict fr = frc_.data();
+        Vec3* __restrict tr = trq_.data();
+        Vec3* __restrict ve = vel_.data();
+        Vec3* __restrict om_ = omg_.data();
+        const double* __restrict rl_ = roll_.data();
+        const double* __restrict ms = mass_.data();
+        const double* __restrict im = invm_.data();
+        const double* __restrict ii = invi_.data();
+        for (int i = p0; i < p1; ++i) {
+          fr[i] += ms[i] * g;
+          Vec3 wh{};
+          const double rl = F::rolling ? rl_[i] : 0.0;
+          if constexpr (F::rolling) {
+            // Eq. 15, type A: constant torque opposing the particle's own rotation, the sum
+            // of mu_r |F_n| R over its contacts (none: no torque, no norm to take).
+            if (rl > 0) {
+              const double wn = norm(om_[i]);
+              if (wn > 0) {
+                wh = om_[i] * (1.0 / wn);
+                tr[i] -= rl * wh;
+              }
+            }
           }
-        }
-        if (kick) {
-          vel_[i] += (hdt * invm_[i]) * frc_[i];
-          omg_[i] += (hdt * invi_[i]) * trq_[i];
-          // Rolling dissipation with the full-step velocity: exact ledger (contact.hpp).
-          if constexpr (F::rolling) droll += roll_[i] * dot(wh, omg_[i]) * dt;
+          if (kick) {
+            ve[i] += (hdt * im[i]) * fr[i];
+            om_[i] += (hdt * ii[i]) * tr[i];
+            // Rolling dissipation with the full-step velocity: exact ledger (contact.hpp).
+            if constexpr (F::rolling)
+              if (rl > 0) droll += rl * dot(wh, om_[i]) * dt;
+          }
         }
       }
       troll_[tid].v += droll;
@@ -1062,15 +1077,26 @@ void Simulation::run_steps(std::int64_t n) {
     for (std::int64_t s = 0; s < n; ++s) {
       // Part A: first half kick and drift of the thread's particles, force slots zeroed.
       double maxd = 0;
-      for (int i = p0; i < p1; ++i) {
-        vel_[i] += (hdt * invm_[i]) * frc_[i];
-        omg_[i] += (hdt * invi_[i]) * trq_[i];
-        pos_[i] += dt * vel_[i];
-        const Vec3 d = pos_[i] - xref_[i];
-        maxd = std::max(maxd, dot(d, d));
-        frc_[i] = Vec3{};
-        trq_[i] = Vec3{};
-        roll_[i] = 0.0;
+      {
+        Vec3* __restrict fr = frc_.data();
+        Vec3* __restrict tr = trq_.data();
+        Vec3* __restrict ve = vel_.data();
+        Vec3* __restrict om_ = omg_.data();
+        Vec3* __restrict po = pos_.data();
+        const Vec3* __restrict xr = xref_.data();
+        double* __restrict rl_ = roll_.data();
+        const double* __restrict im = invm_.data();
+        const double* __restrict ii = invi_.data();
+        for (int i = p0; i < p1; ++i) {
+          ve[i] += (hdt * im[i]) * fr[i];
+          om_[i] += (hdt * ii[i]) * tr[i];
+          po[i] += dt * ve[i];
+          const Vec3 d = po[i] - xr[i];
+          maxd = std::max(maxd, dot(d, d));
+          fr[i] = Vec3{};
+          tr[i] = Vec3{};
+          rl_[i] = 0.0;
+        }
       }
       tdisp_[tid].v = maxd;
       phi += drum_speed(t + hdt) * dt;
