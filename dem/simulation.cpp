@@ -403,7 +403,7 @@ void Simulation::insert_in_box(int s, std::int64_t count, const Vec3& lo, const 
 // ---------------------------------------------------------------------------------------
 // Neighbour list.
 
-void Simulation::rebuild() {
+bool Simulation::rebuild_prepare() {
   const std::size_t N = pos_.size();
   if (t_rebuild_ < t_) t_rebuild_ = t_;
   ++rebuilds_;
@@ -422,7 +422,7 @@ void Simulation::rebuild() {
     row_split_.assign(nthreads_ + 1, 0);
     part_split_.assign(nthreads_ + 1, 0);
     list_valid_ = true;
-    return;
+    return true;
   }
   // 2. Cell grid over the particles' bounding box; cell size from the small particles.
   Vec3 lo = pos_[0], hi = pos_[0];
@@ -457,7 +457,7 @@ void Simulation::rebuild() {
       }
       xref_ = pos_;
       list_valid_ = true;
-      return;
+      return true;
     }
   }
   int nx, ny, nz;
@@ -521,21 +521,33 @@ void Simulation::rebuild() {
       if (logging) wlog_.swap(scratch_l_);
     }
   }
-  // 4. Half list. Small-small pairs: own cell (j > i) + 13 forward cells (all j > i).
-  // Pairs with a large particle: in the large particle's row, from a wider cell range;
-  // large-large pairs by brute force.
-  std::vector<std::int32_t> large;
+  row_.resize(N + 1);
+  if (tnbr_.size() != static_cast<std::size_t>(nthreads_)) tnbr_.resize(nthreads_);
+  tbase_.resize(nthreads_);
+  // The grid and the large particles, for the list build of every thread.
+  grid_ = Grid{lo, h, rsplit, rsmall, nx, ny, nz};
+  large_.clear();
   for (std::size_t i = 0; i < N; ++i)
-    if (rad_[i] > rsplit) large.push_back(static_cast<std::int32_t>(i));
+    if (rad_[i] > rsplit) large_.push_back(static_cast<std::int32_t>(i));
+  return false;
+}
+
+void Simulation::build_rows(int i0, int i1, std::vector<std::int32_t>& out) {
+  // 4. Half list of rows [i0, i1); row_[i] = offset in out (made global by the caller).
+  // Small-small pairs: own cell (j > i) + 13 forward cells (all j > i). Pairs with a large
+  // particle: in the large particle's row, from a wider cell range; large-large pairs by
+  // brute force.
+  const Grid& g = grid_;
+  const int nx = g.nx, ny = g.ny, nz = g.nz;
+  const double h = g.h, rsplit = g.rsplit, rsmall = g.rsmall;
   auto is_large = [&](std::size_t i) { return rad_[i] > rsplit; };
   static const int fwd[13][3] = {{1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0},  {-1, -1, 1},
                                  {0, -1, 1}, {1, -1, 1}, {-1, 0, 1}, {0, 0, 1},  {1, 0, 1},
                                  {-1, 1, 1}, {0, 1, 1},  {1, 1, 1}};
-  row_.resize(N + 1);
-  nbr_.clear();
+  out.clear();
   const double sk = skin_;
-  for (std::size_t i = 0; i < N; ++i) {
-    row_[i] = static_cast<std::int32_t>(nbr_.size());
+  for (std::size_t i = static_cast<std::size_t>(i0); i < static_cast<std::size_t>(i1); ++i) {
+    row_[i] = static_cast<std::int32_t>(out.size());
     const Vec3 xi = pos_[i];
     const double ri = rad_[i];
     const int c = cell_of_[i];
@@ -543,7 +555,7 @@ void Simulation::rebuild() {
     auto test = [&](std::size_t j) {
       const Vec3 d = xi - pos_[j];
       const double s = ri + rad_[j] + sk;
-      if (dot(d, d) < s * s) nbr_.push_back(static_cast<std::int32_t>(j));
+      if (dot(d, d) < s * s) out.push_back(static_cast<std::int32_t>(j));
     };
     if (!is_large(i)) {
       for (int j = static_cast<int>(i) + 1; j < cell_start_[c + 1]; ++j)
@@ -564,41 +576,131 @@ void Simulation::rebuild() {
             for (int j = cell_start_[cc]; j < cell_start_[cc + 1]; ++j)
               if (!is_large(j)) test(j);
           }
-      for (const int j : large)
+      for (const int j : large_)
         if (static_cast<std::size_t>(j) > i) test(j);
     }
   }
-  row_[N] = static_cast<std::int32_t>(nbr_.size());
-  const std::size_t M = nbr_.size();
-  // 5. Match the contacts in progress to their new list entries: cidx_[k] = index in
-  // carried_, or -1.
-  cidx_.assign(M, -1);
-  if (!carried_.empty()) {
-    std::vector<std::int32_t>& cs = carried_start_;
-    cs.assign(N + 1, 0);
-    for (const auto& c : carried_) ++cs[std::min(c.id_a, c.id_b) + 1];
-    for (std::size_t i = 0; i < N; ++i) cs[i + 1] += cs[i];
-    carried_slot_.resize(carried_.size());
-    {
+}
+
+void Simulation::rebuild() {
+  // Outside a parallel region (start of a region of steps): a team of its own.
+#pragma omp parallel num_threads(nthreads_)
+  rebuild_team(omp_get_thread_num());
+}
+
+// Rebuild by the whole team (every thread calls it; the orphaned barriers and singles bind to
+// the caller's parallel region). Serial parts: the re-sort (one thread); parallel: the list
+// build, the matching of the contacts in progress and the refill of the history pools, each
+// thread on a contiguous range of rows. The list is the concatenation of the threads' ranges
+// in order, i.e. the same list as one thread builds: the result does not depend on the
+// number of threads that rebuilt it.
+void Simulation::rebuild_team(int tid) {
+  const int T = nthreads_;
+  const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
+#pragma omp single
+  rb_done_ = rebuild_prepare();
+  // (implicit barrier)
+  if (rb_done_) return;
+  const std::size_t N = pos_.size();
+  // 4. The list, rows [N t / T, N (t+1) / T) by thread t, into its own buffer.
+  const int i0 = static_cast<int>(N * tid / T), i1 = static_cast<int>(N * (tid + 1) / T);
+  build_rows(i0, i1, tnbr_[tid]);
+#pragma omp barrier
+#pragma omp single
+  {
+    std::size_t M = 0;
+    for (int q = 0; q < T; ++q) {
+      tbase_[q] = static_cast<std::int32_t>(M);
+      M += tnbr_[q].size();
+    }
+    nbr_.resize(M);
+    row_[N] = static_cast<std::int32_t>(M);
+    cidx_.assign(M, -1);
+    // Contacts in progress bucketed by the smaller id (for the matching below).
+    if (!carried_.empty()) {
+      std::vector<std::int32_t>& cs = carried_start_;
+      cs.assign(N + 1, 0);
+      for (const auto& c : carried_) ++cs[std::min(c.id_a, c.id_b) + 1];
+      for (std::size_t i = 0; i < N; ++i) cs[i + 1] += cs[i];
+      carried_slot_.resize(carried_.size());
       scratch_i_.assign(cs.begin(), cs.end() - 1);
       for (std::size_t k = 0; k < carried_.size(); ++k)
         carried_slot_[scratch_i_[std::min(carried_[k].id_a, carried_[k].id_b)]++] = static_cast<std::int32_t>(k);
     }
-    for (std::size_t i = 0; i < N; ++i)
-      for (int k = row_[i]; k < row_[i + 1]; ++k) {
-        const int a = id_[i], b = id_[nbr_[k]];
-        const int l = std::min(a, b), u = std::max(a, b);
-        for (int q = cs[l]; q < cs[l + 1]; ++q) {
-          const Carried& c = carried_[carried_slot_[q]];
-          if (std::max(c.id_a, c.id_b) != u) continue;
-          cidx_[k] = carried_slot_[q];
-          break;
+  }
+  {
+    // The thread's rows into the global list; 5. match the contacts in progress to their
+    // new list entries: cidx_[k] = index in carried_, or -1.
+    const std::int32_t base = tbase_[tid];
+    std::copy(tnbr_[tid].begin(), tnbr_[tid].end(), nbr_.begin() + base);
+    for (int i = i0; i < i1; ++i) row_[i] += base;
+    if (!carried_.empty()) {
+      const std::vector<std::int32_t>& cs = carried_start_;
+      for (int i = i0; i < i1; ++i) {
+        const int k1 = i + 1 < i1 ? row_[i + 1] : base + static_cast<int>(tnbr_[tid].size());
+        for (int k = row_[i]; k < k1; ++k) {
+          const int a = id_[i], b = id_[nbr_[k]];
+          const int l = std::min(a, b), u = std::max(a, b);
+          for (int q = cs[l]; q < cs[l + 1]; ++q) {
+            const Carried& c = carried_[carried_slot_[q]];
+            if (std::max(c.id_a, c.id_b) != u) continue;
+            cidx_[k] = carried_slot_[q];
+            break;
+          }
         }
       }
+    }
   }
+#pragma omp barrier
+#pragma omp single
+  {
+    rebuild_partition();
+    hidx_.assign(nbr_.size(), -1);
+  }
+  // 7. Carry the history of the matched contacts into the pools of the new partition, in
+  // list order (slot q of thread t's pool: its q-th touching entry). Thread t fills its own.
+  if (!carried_.empty()) {
+    HistPool& P = pool_[tid];
+    for (int i = row_split_[tid]; i < row_split_[tid + 1]; ++i)
+      for (int k = row_[i]; k < row_[i + 1]; ++k) {
+        if (cidx_[k] < 0) continue;
+        Carried& c = carried_[cidx_[k]];
+        ContactHist hh = c.h;
+        if (c.id_a != id_[i]) {  // orientation flipped: vectors are "on a"
+          hh.spring = -hh.spring;
+          hh.ftd_prev = -hh.ftd_prev;
+          hh.fts_prev = -hh.fts_prev;
+          hh.f_prev = -hh.f_prev;
+        }
+        hidx_[k] = static_cast<std::int32_t>(P.h.size());
+        P.h.push_back(hh);
+        if (logging) P.l.push_back(c.l);
+        c.id_a = -1;  // matched
+      }
+  }
+  // Room for the contacts that start before the next rebuild (no allocation in the loop in
+  // the steady state: capacity is kept across rebuilds).
+  {
+    HistPool& P = pool_[tid];
+    const std::size_t want = P.h.size() + P.h.size() / 4 + 64;
+    P.h.reserve(want);
+    if (logging) P.l.reserve(want);
+    P.free.reserve(want);
+  }
+#pragma omp barrier
+#pragma omp single
+  {
+    if (!carried_.empty()) end_unmatched(logging);
+    xref_ = pos_;
+    list_valid_ = true;
+  }
+}
+
+void Simulation::rebuild_partition() {
   // 6. Thread partitions, balanced by an estimate of the work: rows (pair loop) by list
   // entries, touching contacts and particles; particles (walls, integration) by count and
   // touching wall contacts. Deterministic: it depends on the state only, not on timings.
+  const std::size_t N = pos_.size();
   constexpr double kEntryCost = 1, kContactCost = 20, kRowCost = 4, kParticleCost = 4, kWallCost = 20;
   row_split_.assign(nthreads_ + 1, static_cast<int>(N));
   part_split_.assign(nthreads_ + 1, static_cast<int>(N));
@@ -630,68 +732,37 @@ void Simulation::rebuild() {
     tbuf_[q].resize(N);
     rbuf_[q].resize(N);
   }
-  // 7. Carry the history of the matched contacts into the pools of the new partition, in
-  // list order (slot q of thread t's pool: its q-th touching entry).
-  hidx_.assign(M, -1);
-  if (!carried_.empty()) {
-    for (int tt = 0; tt < nthreads_; ++tt) {
-      HistPool& P = pool_[tt];
-      for (int i = row_split_[tt]; i < row_split_[tt + 1]; ++i)
-        for (int k = row_[i]; k < row_[i + 1]; ++k) {
-          if (cidx_[k] < 0) continue;
-          Carried& c = carried_[cidx_[k]];
-          ContactHist hh = c.h;
-          if (c.id_a != id_[i]) {  // orientation flipped: vectors are "on a"
-            hh.spring = -hh.spring;
-            hh.ftd_prev = -hh.ftd_prev;
-            hh.fts_prev = -hh.fts_prev;
-            hh.f_prev = -hh.f_prev;
-          }
-          hidx_[k] = static_cast<std::int32_t>(P.h.size());
-          P.h.push_back(hh);
-          if (logging) P.l.push_back(c.l);
-          c.id_a = -1;  // matched
-        }
-    }
+}
+
+void Simulation::end_unmatched(bool logging) {
   // A contact whose pair left the list (it separated by more than the skin within one
-    // step): end it here, as the pair loop would have.
-    bool unmatched = false;
-    for (const auto& c : carried_) unmatched |= c.id_a >= 0;
-    if (unmatched) {
-      std::vector<std::int32_t> where(N);
-      for (std::size_t i = 0; i < N; ++i) where[id_[i]] = static_cast<std::int32_t>(i);
-      for (auto& c : carried_) {
-        if (c.id_a < 0) continue;
-        const std::size_t i = where[c.id_a], j = where[c.id_b];
-        const Vec3 d = pos_[i] - pos_[j];
-        const Vec3 n = d * (1.0 / norm(d));
-        const Vec3 vrel = (vel_[i] - vel_[j]) - cross(rad_[i] * omg_[i] + rad_[j] * omg_[j], n);
-        EnergyAcc& acc = acc_[0];
-        if (scene_.effects.tangential) {
-          if (logging) end_contact<Flags<true, false, true, false>>(n, vrel, dt_, c.h, &c.l, acc);
-          else end_contact<Flags<true, false, false, false>>(n, vrel, dt_, c.h, nullptr, acc);
-        } else {
-          if (logging) end_contact<Flags<false, false, true, false>>(n, vrel, dt_, c.h, &c.l, acc);
-          else end_contact<Flags<false, false, false, false>>(n, vrel, dt_, c.h, nullptr, acc);
-        }
-        const PairParams& p = pp_[spc_[i] * ns_ + spc_[j]];
-        if (logging && p.log_type >= 0)
-          tev_[0].push_back({c.l.t_start, t_rebuild_, c.l.ed_n, c.l.ed_t, c.l.e_coll, c.l.f_peak,
-                             c.l.d_peak, c.id_a, c.id_b, static_cast<std::int16_t>(spc_[i]),
-                             static_cast<std::int16_t>(spc_[j]), static_cast<std::int16_t>(p.log_type)});
-      }
+  // step): end it here, as the pair loop would have.
+  const std::size_t N = pos_.size();
+  bool unmatched = false;
+  for (const auto& c : carried_) unmatched |= c.id_a >= 0;
+  if (!unmatched) return;
+  std::vector<std::int32_t> where(N);
+  for (std::size_t i = 0; i < N; ++i) where[id_[i]] = static_cast<std::int32_t>(i);
+  for (auto& c : carried_) {
+    if (c.id_a < 0) continue;
+    const std::size_t i = where[c.id_a], j = where[c.id_b];
+    const Vec3 d = pos_[i] - pos_[j];
+    const Vec3 n = d * (1.0 / norm(d));
+    const Vec3 vrel = (vel_[i] - vel_[j]) - cross(rad_[i] * omg_[i] + rad_[j] * omg_[j], n);
+    EnergyAcc& acc = acc_[0];
+    if (scene_.effects.tangential) {
+      if (logging) end_contact<Flags<true, false, true, false>>(n, vrel, dt_, c.h, &c.l, acc);
+      else end_contact<Flags<true, false, false, false>>(n, vrel, dt_, c.h, nullptr, acc);
+    } else {
+      if (logging) end_contact<Flags<false, false, true, false>>(n, vrel, dt_, c.h, &c.l, acc);
+      else end_contact<Flags<false, false, false, false>>(n, vrel, dt_, c.h, nullptr, acc);
     }
+    const PairParams& p = pp_[spc_[i] * ns_ + spc_[j]];
+    if (logging && p.log_type >= 0)
+      tev_[0].push_back({c.l.t_start, t_rebuild_, c.l.ed_n, c.l.ed_t, c.l.e_coll, c.l.f_peak,
+                         c.l.d_peak, c.id_a, c.id_b, static_cast<std::int16_t>(spc_[i]),
+                         static_cast<std::int16_t>(spc_[j]), static_cast<std::int16_t>(p.log_type)});
   }
-  // Room for the contacts that start before the next rebuild (no allocation in the loop in
-  // the steady state: capacity is kept across rebuilds).
-  for (auto& P : pool_) {
-    const std::size_t want = P.h.size() + P.h.size() / 4 + 64;
-    P.h.reserve(want);
-    if (logging) P.l.reserve(want);
-    P.free.reserve(want);
-  }
-  xref_ = pos_;
-  list_valid_ = true;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -1107,12 +1178,10 @@ void Simulation::run_steps(std::int64_t n) {
       double m = 0;
       for (int q = 0; q < nthreads_; ++q) m = std::max(m, tdisp_[q].v);
       if (m > lim) {
-#pragma omp single nowait
-        {
-          t_rebuild_ = t;
-          rebuild();
-          mark(pt.rebuild);
-        }
+#pragma omp single
+        t_rebuild_ = t;
+        rebuild_team(tid);
+        mark(pt.rebuild);
 #pragma omp barrier
         mark(pt.wait);
       }

@@ -163,7 +163,12 @@ class Simulation {
   template <class F> void pair_forces(int tid, double t);
   template <class F> void wall_forces(std::size_t i, int tid, double t, double om, double phi,
                                       EnergyAcc& acc, double& excursion);
-  void rebuild();
+  void rebuild();                 // outside a parallel region
+  void rebuild_team(int tid);     // by every thread of the caller's parallel region
+  bool rebuild_prepare();         // one thread: carry, grid, re-sort; true if nothing is left to do
+  void build_rows(int i0, int i1, std::vector<std::int32_t>& out);
+  void rebuild_partition();
+  void end_unmatched(bool logging);
   // rad_, mass_, inertia_, invm_, invi_ from spc_ and the species tables (same expressions as
   // add_particle).
   void gather_species_constants();
@@ -258,6 +263,13 @@ class Simulation {
   std::vector<std::int32_t> scratch_i_;
   std::vector<std::int32_t> cidx_, carried_slot_;
   std::vector<std::uint32_t> scratch_m_;
+  struct Grid { Vec3 lo; double h = 0, rsplit = 0, rsmall = 0; int nx = 0, ny = 0, nz = 0; };
+  Grid grid_;                          // of the rebuild in progress
+  std::vector<std::int32_t> large_;    // particles with rad > grid_.rsplit
+  struct alignas(64) IdxBuf : std::vector<std::int32_t> {};
+  std::vector<IdxBuf> tnbr_;           // per thread: its rows of the list being built
+  std::vector<std::int32_t> tbase_;    // per thread: offset of its rows in nbr_
+  bool rb_done_ = false;
   std::vector<ContactHist> scratch_h_;
   std::vector<LogHist> scratch_l_;
 
