@@ -1074,13 +1074,16 @@ void Simulation::run_steps(std::int64_t n) {
           for (int ib = p0; ib < p1; ib += kChunk) {
             const int ie = std::min(p1, ib + kChunk);
             int nc = 0;
+            const double* __restrict px = &pos_.data()->x;  // Vec3 = 3 doubles (vec3.hpp)
+            const double* __restrict rr = rad_.data();
+            const std::uint32_t* __restrict wm = wmask_.data();
             for (int i = ib; i < ie; ++i) {
-              const Vec3 xi = pos_[i];
-              const double r = rad_[i];
-              const double rxy2 = xi.x * xi.x + xi.y * xi.y;
+              const double x = px[3 * i], y = px[3 * i + 1], z = px[3 * i + 2];
+              const double r = rr[i];
+              const double rxy2 = x * x + y * y;
               cand[nc] = i;
-              nc += static_cast<int>((wmask_[i] != 0) | (rxy2 > (R - r) * (R - r)) |
-                                     (rxy2 > (Rl - r) * (Rl - r)) | (xi.z - r < -hl) | (xi.z + r > hl));
+              nc += static_cast<int>((wm[i] != 0) | (rxy2 > (R - r) * (R - r)) |
+                                     (rxy2 > (Rl - r) * (Rl - r)) | (z - r < -hl) | (z + r > hl));
             }
             for (int u = 0; u < nc; ++u) wall_forces<F>(cand[u], tid, tt, om, ph, acc, exc);
           }

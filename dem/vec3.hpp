@@ -4,7 +4,7 @@
 
 namespace millsim::dem {
 
-struct Vec3 {
+struct Vec3 {  // three doubles, no padding (loops may read an array of Vec3 as doubles)
   double x = 0, y = 0, z = 0;
   constexpr Vec3& operator+=(const Vec3& o) { x += o.x; y += o.y; z += o.z; return *this; }
   constexpr Vec3& operator-=(const Vec3& o) { x -= o.x; y -= o.y; z -= o.z; return *this; }
@@ -20,5 +20,6 @@ constexpr Vec3 cross(const Vec3& a, const Vec3& b) {
   return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
 }
 inline double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
+static_assert(sizeof(Vec3) == 3 * sizeof(double), "Vec3 must be three packed doubles");
 
 }  // namespace millsim::dem

@@ -129,6 +129,35 @@ TEST(Restart, OtherThreadCountRebuildsAndContinues) {
   EXPECT_EQ(c.size(), b.size());
 }
 
+// The neighbour list is built by the whole team (dem/simulation.cpp rebuild_team: each thread
+// its range of rows, concatenated in order). The list must not depend on the team: rebuilt
+// from the same state by 1 and by 3 threads, rows, neighbours and the carried contacts
+// (touching flags per entry, their springs) are identical.
+TEST(Rebuild, TeamBuildsTheSameListAsOneThread) {
+  const Scene sc = short_drum();
+  Simulation b(sc, 2);
+  b.insert_in_mill(sc.seed);
+  b.step(4000);  // fall and settle
+  b.start_rotation(b.time());
+  b.step(2000);
+  SimulationState st;
+  b.export_state(st);
+  ASSERT_GT(b.touching_contacts(), 20u);
+  SimulationState s1, s3;
+  for (const int th : {1, 3}) {
+    Simulation c(sc, th);
+    c.import_state(st);
+    c.step(1);  // rebuilt for the new partition before the step's forces
+    EXPECT_EQ(c.rebuilds(), b.rebuilds() + 1);
+    c.export_state(th == 1 ? s1 : s3);
+  }
+  ASSERT_EQ(s1.row.size(), b.size() + 1);
+  EXPECT_EQ(s1.row, s3.row);
+  EXPECT_EQ(s1.nbr, s3.nbr);
+  EXPECT_EQ(s1.tflag, s3.tflag);
+  EXPECT_GT(s1.nbr.size(), b.size());  // a real list (more entries than particles)
+}
+
 // run_mill resumed from a checkpoint taken in each phase (settle, mid spin-up window, sample)
 // gives the uninterrupted run's spectrum, ledger and times exactly.
 TEST(Restart, RunMillResumedFromEachPhaseEqualsUninterrupted) {
