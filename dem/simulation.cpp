@@ -949,24 +949,7 @@ void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double
     if (scene_.effects.lifters) {
       const auto& L = m.lifters;
       bool used[2] = {false, false};
-      auto geom = [&](int k, Vec3& n, double& delta, Vec3& rc) {
-        const double a = phi + 2.0 * kPi * k / L.count;
-        const double ca = std::cos(a), sa = std::sin(a);
-        const Vec3 er{ca, sa, 0}, et{-sa, ca, 0};
-        const double u = dot(x, er), vv = dot(x, et);
-        const double cu = std::clamp(u, R - L.height, R), cv = std::clamp(vv, -0.5 * L.width, 0.5 * L.width);
-        const double du = u - cu, dv = vv - cv;
-        const double d2 = du * du + dv * dv;
-        if (d2 > 0) {
-          const double d = std::sqrt(d2);
-          n = (du / d) * er + (dv / d) * et;
-          delta = r - d;
-        } else {  // centre inside the bar: push out through the inner face
-          n = -er;
-          delta = r + (u - (R - L.height));
-        }
-        rc = cu * er + cv * et + Vec3{0, 0, x.z};
-      };
+      auto geom = [&](int k, Vec3& n, double& delta, Vec3& rc) { lifter_geometry(m, phi, k, x, r, n, delta, rc); };
       if (rxy2 > (R - L.height - r) * (R - L.height - r) || (mask & (3u << kSlotLifter))) {
         for (int k = 0; k < L.count; ++k) {
           Vec3 n, rc;

@@ -7,8 +7,11 @@
 // scene's effects; inside, no virtual call, no map lookup, no allocation per contact.
 // Threads: OpenMP over rows of the half neighbour list with per-thread force buffers, reduced
 // in a fixed order, so the same thread count gives the same run.
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <functional>
+#include <numbers>
 #include <vector>
 
 #include "dem/contact.hpp"
@@ -35,6 +38,32 @@ void append_event_row(std::vector<double>& rows, const ContactEvent& e);
 
 // Wall slots of a particle: 0 shell, 1 cap z-, 2 cap z+, 3-4 lifters (mill), then planes.
 inline constexpr int kSlotShell = 0, kSlotCapLo = 1, kSlotCapHi = 2, kSlotLifter = 3;
+
+// Contact geometry of a sphere (centre x, radius r) with lifter k of the mill at drum angle
+// phi: the bar is the box u in [R - height, R], v in [-width/2, width/2] of the rotating frame
+// (er, et). n: unit normal from the bar to the sphere; delta: overlap (> 0 touching); rc: the
+// contact point on the bar (for the motor torque and the wall velocity).
+inline void lifter_geometry(const Mill& m, double phi, int k, const Vec3& x, double r, Vec3& n,
+                            double& delta, Vec3& rc) {
+  const Lifters& L = m.lifters;
+  const double R = m.radius;
+  const double a = phi + 2.0 * std::numbers::pi * k / L.count;
+  const double ca = std::cos(a), sa = std::sin(a);
+  const Vec3 er{ca, sa, 0}, et{-sa, ca, 0};
+  const double u = dot(x, er), vv = dot(x, et);
+  const double cu = std::clamp(u, R - L.height, R), cv = std::clamp(vv, -0.5 * L.width, 0.5 * L.width);
+  const double du = u - cu, dv = vv - cv;
+  const double d2 = du * du + dv * dv;
+  if (d2 > 0) {
+    const double d = std::sqrt(d2);
+    n = (du / d) * er + (dv / d) * et;
+    delta = r - d;
+  } else {  // centre inside the bar: push out through the inner face
+    n = -er;
+    delta = r + (u - (R - L.height));
+  }
+  rc = cu * er + cv * et + Vec3{0, 0, x.z};
+}
 
 struct EnergyTotals {
   double w_wall = 0;        // work done on the particles by the walls

@@ -222,6 +222,16 @@ bool Simulation::find_fault(const FaultLimits& lim, Fault& out) const {
       const double shell = (rxy + rr - R) / rr, cap = (std::fabs(x.z) + rr - hl) / rr;
       const double f = std::max(shell, cap);
       if (f > worst) { worst = f; wa = id_[i]; wb = -1 - (shell >= cap ? kSlotShell : (x.z < 0 ? kSlotCapLo : kSlotCapHi)); }
+      // Lifter contacts: the slots in use, with the lifter they are attached to.
+      if (scene_.effects.lifters && nslots_ > kSlotLifter + 1)
+        for (int q = 0; q < 2; ++q) {
+          const ContactHist& h = whist_[i * nslots_ + kSlotLifter + q];
+          if (!h.touching) continue;
+          Vec3 n, rc;
+          double delta;
+          lifter_geometry(scene_.mill, phi_, h.key, x, rr, n, delta, rc);
+          if (delta / rr > worst) { worst = delta / rr; wa = id_[i]; wb = -1 - (kSlotLifter + q); }
+        }
     }
   }
   if (list_valid_ && row_.size() == N + 1)
@@ -239,7 +249,7 @@ bool Simulation::find_fault(const FaultLimits& lim, Fault& out) const {
     w << "overlap of " << worst << " of the radius (limit " << lim.max_overlap_fraction
       << ", dem.guards.max_overlap_fraction) between particle " << wa << " and ";
     if (wb >= 0) w << "particle " << wb;
-    else w << (wb == -1 - kSlotShell ? "the shell" : "an end cap");
+    else w << (wb == -1 - kSlotShell ? "the shell" : wb <= -1 - kSlotLifter ? "a lifter" : "an end cap");
     w << " at step " << steps_ << " (t = " << t_ << " s); " << hint()
       << ", or stiffer materials (dem.materials.*.shear_modulus) for impacts this fast";
     out.what = w.str();

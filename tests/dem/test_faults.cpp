@@ -253,6 +253,28 @@ TEST(Guards, OverlapBeyondLimitNamesBothParticles) {
   EXPECT_NEAR(g.value, want, 1e-12);
 }
 
+// A bead pressed into a lifter: the guard checks lifter contacts too (the geometry after the
+// step is the answer: overlap = r - distance from the centre to the bar's inner face).
+TEST(Guards, LifterOverlapIsChecked) {
+  Scene sc = two_ball_drum();
+  sc.effects.lifters = true;
+  sc.mill.lifters = {4, 0.004, 0.003};  // 4 bars, 4 mm high, 3 mm wide
+  Simulation sim(sc, 1);
+  const double R = sc.mill.radius, H = 0.004, r = 1.5e-3;
+  // Lifter 0 at drum angle 0 spans x in [R - H, R] at |y| <= 1.5 mm: centre 0.6 r inside.
+  const int b = sim.add_particle(1, {R - H - r + 0.6 * r, 0, 0});
+  sim.step(1);
+  Fault f;
+  ASSERT_TRUE(sim.find_fault(FaultLimits{0.5}, f));
+  EXPECT_EQ(f.kind, Fault::Kind::Overlap);
+  EXPECT_EQ(f.id_a, b);
+  EXPECT_LT(f.id_b, 0);  // a wall
+  const double want = (r - ((R - H) - sim.position_of(b).x)) / r;
+  EXPECT_NEAR(f.value, want, 1e-9);
+  EXPECT_GT(f.value, 0.55);
+  EXPECT_NE(f.what.find("a lifter"), std::string::npos) << f.what;
+}
+
 TEST(Guards, ParticleOutsideTheVesselAndNaN) {
   Simulation sim(two_ball_drum(), 1);
   const double R = sim.scene().mill.radius;
