@@ -11,6 +11,10 @@
 // Writes FILE.h5 (/case, /dem of the initial DEM run, /coupling, /pbm like `millsim pbm`,
 // /pbm/first_order, /refresh), FILE.csv (PSD history), PNG plots (apps/plots/millsim_plots.py,
 // /usr/bin/python3 with matplotlib + h5py; skipped with a note if unavailable), and a table.
+// The initial DEM run is checkpointed like `millsim dem` ([dem.checkpoint], numerical guards
+// [dem.guards], SIGINT/SIGTERM stop with a checkpoint, `--resume` continues it); the DEM runs
+// of a k refresh run with the same guards but no checkpoint (a stopped refresh run restarts
+// from the beginning, or from the initial run's checkpoint while that is kept).
 #include <Eigen/Dense>
 #include <cmath>
 #include <cstdio>
@@ -19,6 +23,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "apps/checkpoint.hpp"
 #include "apps/cli.hpp"
 #include "apps/command.hpp"
 #include "apps/coupling_app.hpp"
@@ -57,11 +62,14 @@ int cmd_run(int argc, char** argv) {
   cli::CommonOptions opt;
   bool no_plots = false;
   po::options_description desc("options");
+  bool resume = false;
   desc.add_options()("no-plots", po::bool_switch(&no_plots), "do not make the PNG plots");
+  desc.add_options()("resume", po::bool_switch(&resume),
+                     "continue the initial DEM run from the checkpoint FILE.ckpt.h5 of --out (docs/case/dem.md)");
   po::positional_options_description pos;
   cli::add_common_options(desc, pos, opt);
   if (!cli::parse(argc, argv,
-                  "millsim run CASE.toml [--out FILE.h5] [--threads N] [--no-plots] [--set KEY=VALUE ...]\n"
+                  "millsim run CASE.toml [--out FILE.h5] [--threads N] [--no-plots] [--set KEY=VALUE ...] [--resume]\n"
                   "End to end: DEM ([dem]) -> k_i (Eq. 7, [coupling]) -> population balance ([pbm], b_ij) -> PSD\n"
                   "at the requested milling times; optional k refresh from the current PSD ([coupling.refresh]).\n"
                   "Writes FILE.h5, FILE.csv (PSD history) and FILE_*.png plots.",
@@ -77,6 +85,7 @@ int cmd_run(int argc, char** argv) {
   double cutoff = 0;
   if (interval > 0) cutoff = c.get_double("coupling.refresh.min_size_mm", io::Range::positive()) * 1e-3;
   else if (c.has("coupling.refresh.min_size_mm")) c.fail("coupling.refresh.min_size_mm", "needs coupling.refresh.interval_min > 0");
+  const app::CheckpointSettings cks = app::read_checkpoint_settings(c);
   c.finish();
   cli::apply_threads(opt);
   const std::string out = cli::output_path(opt, ".h5");
@@ -89,19 +98,31 @@ int cmd_run(int argc, char** argv) {
       c.fail("dem.species", "feed species '" + sp.name + "' (" + fmt("%g", 2e3 * sp.radius) +
                                 " mm) is coarser than the top size of the PBM grid (" + fmt("%g", 1e3 * x[0]) + " mm)");
 
-  auto run_dem = [&](const dem::Scene& s, const std::string& phase) {
+  auto dem_hooks = [&](const std::string& phase) {
     dem::RunHooks hooks;
     if (progress)
       hooks.progress = [phase](const std::string& m) { std::fprintf(stderr, "millsim run: %s: dem: %s\n", phase.c_str(), m.c_str()); };
+    hooks.guards = true;
+    hooks.limits = cks.limits;
+    return hooks;
+  };
+  // A refresh's DEM run: the guards of the case; a fault ends the command (exit 3, no output).
+  struct RefreshFault { std::string what; };
+  auto run_dem = [&](const dem::Scene& s, const std::string& phase) {
     try {
-      return dem::run_mill(s, hooks, opt.threads);
+      return dem::run_mill(s, dem_hooks(phase), opt.threads);
     } catch (const dem::SceneError& e) {
       app::rethrow_scene_error(c, e);
+    } catch (const dem::NumericalFault& e) {
+      throw RefreshFault{phase + ": " + e.what()};
     }
   };
 
-  // ---- initial DEM run and rates ----
-  const dem::RunResult r0 = run_dem(scene, "t = 0");
+  // ---- initial DEM run (checkpointed, resumable) and rates ----
+  dem::RunResult r0;
+  if (const int rc = app::run_mill_checkpointed(c, scene, dem_hooks("t = 0"), opt.threads, out, resume, cks, "run", r0);
+      rc != 0)
+    return rc;
   const coupling::RateResult k0 = coupling::breakage_rates(r0.spectrum, cs.constants, cs.options);
   const coupling::GridRates g0 = coupling::rates_for_grid(r0.spectrum, x, cs.constants, cs.options);
 
@@ -148,13 +169,20 @@ int cmd_run(int argc, char** argv) {
       record(t, g, r);
       return g.k;
     };
-    const auto h = coupling::integrate_with_refresh(
-        ps.m0, ps.times, interval, measure,
-        [&](double t, const std::vector<double>& k) { if (t > 0) solver.set_rates(k); },
-        [&](double t) {
-          solver.advance_to(t);
-          return std::vector<double>(solver.state().data(), solver.state().data() + solver.state().size());
-        });
+    coupling::RefreshHistory h;
+    try {
+      h = coupling::integrate_with_refresh(
+          ps.m0, ps.times, interval, measure,
+          [&](double t, const std::vector<double>& k) { if (t > 0) solver.set_rates(k); },
+          [&](double t) {
+            solver.advance_to(t);
+            return std::vector<double>(solver.state().data(), solver.state().data() + solver.state().size());
+          });
+    } catch (const RefreshFault& f) {
+      std::fprintf(stderr, "millsim run: error: numerical fault in the DEM run of the %s\n  no output written\n",
+                   f.what.c_str());
+      return 3;
+    }
     for (std::size_t i = 0; i < h.mass.size(); ++i)
       for (std::size_t j = 0; j < n; ++j) mass(Eigen::Index(i), Eigen::Index(j)) = h.mass[i][j];
     stats = solver.stats();
@@ -254,6 +282,7 @@ int cmd_run(int argc, char** argv) {
     io::write_text_atomic(csv.string(), os.str());
     h.commit();
   }
+  app::finish_checkpoint(out, cks);
   if (!opt.quiet) std::printf("millsim run: %s -> %s, %s\n%s", c.path().c_str(), out.c_str(), csv.c_str(), t.str().c_str());
 
   // ---- plots (optional post-processing) ----

@@ -47,6 +47,17 @@ std::vector<std::string> base_args(const std::string& out) {
           "--set", "dem.procedure.windows=2", "--set", "dem.checkpoint.interval_min=0.0005"};
 }
 
+// `millsim run` (DEM -> k -> PBM) on the quick run scene, shortened the same way: its initial
+// DEM run is checkpointed and resumable like `millsim dem`.
+std::vector<std::string> run_args(const std::string& out) {
+  return {MILLSIM_EXE, "run", std::string(MILLSIM_SOURCE_DIR) + "/cases/coupling/quick_run.toml", "--out", out,
+          "--threads", "1", "--quiet", "--no-plots",
+          "--set", "dem.species[1].count=60",
+          "--set", "dem.procedure.settle_max_time=0.1", "--set", "dem.procedure.spinup_max_time=0.12",
+          "--set", "dem.procedure.steady_window=0.04", "--set", "dem.procedure.sample_time=0.4",
+          "--set", "dem.procedure.windows=2", "--set", "dem.checkpoint.interval_min=0.0005"};
+}
+
 // Starts the program with stdout/stderr to files; returns the pid.
 pid_t spawn(std::vector<std::string> args, const fs::path& log) {
   const pid_t pid = ::fork();
@@ -122,10 +133,10 @@ void expect_same_result(const fs::path& a, const fs::path& b) {
 
 // Starts a run, waits for a checkpoint in the sampling phase (taken at the first of its
 // 0.1 s chunks; the 0.4 s sampled leave later chunk boundaries to stop at), sends `sig`.
-int interrupt(const std::string& name, int sig) {
+int interrupt(const std::string& name, int sig, bool run_cmd = false) {
   const fs::path out = workdir() / (name + ".h5");
   const fs::path ck = workdir() / (name + ".ckpt.h5");
-  const pid_t pid = spawn(base_args(out.string()), workdir() / (name + ".log"));
+  const pid_t pid = spawn(run_cmd ? run_args(out.string()) : base_args(out.string()), workdir() / (name + ".log"));
   const auto t0 = std::chrono::steady_clock::now();
   while (checkpoint_phase(ck) < 2) {
     int st = 0;
@@ -190,6 +201,31 @@ TEST(Faults, SigkillThenResumeEqualsUninterrupted) {
   const int st2 = wait_status(spawn(args, workdir() / "kill_resume.log"));
   ASSERT_TRUE(WIFEXITED(st2) && WEXITSTATUS(st2) == 0) << slurp(workdir() / "kill_resume.log");
   expect_same_result(full, workdir() / "kill.h5");
+}
+
+// millsim run: SIGTERM in the DEM sampling stops cleanly (no output, no CSV), --resume
+// finishes, and the result (DEM spectrum, k, PSD history) equals the uninterrupted run's.
+TEST(Faults, RunCommandSigtermThenResumeEqualsUninterrupted) {
+  const fs::path full = workdir() / "run_full.h5";
+  const int st0 = wait_status(spawn(run_args(full.string()), workdir() / "run_full.log"));
+  ASSERT_TRUE(WIFEXITED(st0) && WEXITSTATUS(st0) == 0) << slurp(workdir() / "run_full.log");
+  EXPECT_FALSE(fs::exists(workdir() / "run_full.ckpt.h5")) << "a finished run removes its checkpoint";
+  const int st = interrupt("run_term", SIGTERM, true);
+  ASSERT_TRUE(WIFEXITED(st)) << "killed by a signal instead of stopping";
+  EXPECT_EQ(WEXITSTATUS(st), 143);
+  EXPECT_NE(slurp(workdir() / "run_term.log").find("millsim run: stopped by SIGTERM"), std::string::npos)
+      << slurp(workdir() / "run_term.log");
+  EXPECT_NE(slurp(workdir() / "run_term.log").find("--resume"), std::string::npos) << slurp(workdir() / "run_term.log");
+  EXPECT_FALSE(fs::exists(workdir() / "run_term.h5"));
+  EXPECT_FALSE(fs::exists(workdir() / "run_term.csv"));
+  auto args = run_args((workdir() / "run_term.h5").string());
+  args.push_back("--resume");
+  const int st2 = wait_status(spawn(args, workdir() / "run_term_resume.log"));
+  ASSERT_TRUE(WIFEXITED(st2) && WEXITSTATUS(st2) == 0) << slurp(workdir() / "run_term_resume.log");
+  expect_same_result(full, workdir() / "run_term.h5");
+  H5Reader a(full.string()), b((workdir() / "run_term.h5").string());
+  for (const char* name : {"/coupling/k", "/pbm/mass"}) EXPECT_EQ(a.read_doubles(name), b.read_doubles(name)) << name;
+  EXPECT_TRUE(fs::exists(workdir() / "run_term.csv"));
 }
 
 // A resume with another case text is refused (naming the checkpoint), and leaves no output.
