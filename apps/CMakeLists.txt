@@ -17,3 +17,7 @@ foreach(lib millsim_dem millsim_pbm millsim_coupling)
   endif()
 endforeach()
 install(TARGETS millsim)
+# The plot script of `millsim run`: found beside an installed binary (BINDIR/../DATADIR/millsim),
+# else in the source tree of the build (apps/cmd_run.cpp plot_script()).
+include(GNUInstallDirs)
+install(FILES plots/millsim_plots.py DESTINATION ${CMAKE_INSTALL_DATADIR}/millsim)

@@ -57,6 +57,20 @@ struct RefreshRecord {
   std::int64_t particles = 0;
 };
 
+// The plot script: $MILLSIM_PLOTS, else beside an installed binary (PREFIX/bin/millsim ->
+// PREFIX/share/millsim/millsim_plots.py, apps/CMakeLists.txt), else the source tree this
+// binary was built from.
+fs::path plot_script() {
+  if (const char* e = std::getenv("MILLSIM_PLOTS")) return e;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const fs::path installed = exe.parent_path().parent_path() / "share" / "millsim" / "millsim_plots.py";
+    if (fs::exists(installed)) return installed;
+  }
+  return fs::path(__FILE__).parent_path() / "plots" / "millsim_plots.py";
+}
+
 int cmd_run(int argc, char** argv) {
   namespace po = boost::program_options;
   cli::CommonOptions opt;
@@ -288,7 +302,7 @@ int cmd_run(int argc, char** argv) {
   // ---- plots (optional post-processing) ----
   std::fflush(stdout);
   if (!no_plots) {
-    const fs::path script = fs::path(__FILE__).parent_path() / "plots" / "millsim_plots.py";
+    const fs::path script = plot_script();
     const fs::path stem = fs::path(out).replace_extension("");
     if (fs::exists(script) && fs::exists("/usr/bin/python3")) {
       const std::string cmd = "/usr/bin/python3 '" + script.string() + "' all '" + out + "' --prefix '" +
