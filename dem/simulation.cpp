@@ -697,23 +697,21 @@ void Simulation::rebuild_team(int tid) {
 }
 
 void Simulation::rebuild_partition() {
-  // 6. Thread partitions, balanced by an estimate of the work: rows (pair loop) by list
-  // entries, touching contacts and particles; particles (walls, integration) by count and
-  // touching wall contacts. Deterministic: it depends on the state only, not on timings.
+  // 6. Thread partitions, balanced by an estimate of the work. Particles (walls, integration)
+  // by count and touching wall contacts; rows (pair loop) by list entries, touching contacts,
+  // and entries whose neighbour j another thread owns (it moved j in this step's part A, so
+  // reading j's cache lines is a transfer between the cores: with the half list these sit
+  // at the upper edge of each thread's rows, and measured on 30-3 they made thread 0's pair
+  // loop ~1.5x as long as thread 1's at an equal estimate without this term). The particle
+  // split is made first; a row's owner for the remote test is the owner of its particle.
+  // Deterministic: it depends on the state only, not on timings.
   const std::size_t N = pos_.size();
-  constexpr double kEntryCost = 1, kContactCost = 20, kRowCost = 4, kParticleCost = 4, kWallCost = 20;
+  constexpr double kEntryCost = 1, kContactCost = 20, kRowCost = 4, kRemoteCost = 30, kParticleCost = 4,
+                   kWallCost = 20;
   row_split_.assign(nthreads_ + 1, static_cast<int>(N));
   part_split_.assign(nthreads_ + 1, static_cast<int>(N));
   row_split_[0] = part_split_[0] = 0;
   if (nthreads_ > 1) {
-    auto row_cost = [&](std::size_t i) {
-      double c = kRowCost + kEntryCost * (row_[i + 1] - row_[i]);
-      for (int k = row_[i]; k < row_[i + 1]; ++k) c += cidx_[k] >= 0 ? kContactCost : 0.0;
-      return c;
-    };
-    auto part_cost = [&](std::size_t i) {
-      return kParticleCost + kWallCost * std::popcount(nslots_ > 0 ? wmask_[i] : 0u);
-    };
     auto split = [&](std::vector<int>& out, auto cost) {
       double total = 0;
       for (std::size_t i = 0; i < N; ++i) total += cost(i);
@@ -724,8 +722,19 @@ void Simulation::rebuild_partition() {
         while (tt < nthreads_ && done >= total * tt / nthreads_) out[tt++] = static_cast<int>(i + 1);
       }
     };
-    split(row_split_, row_cost);
-    split(part_split_, part_cost);
+    split(part_split_, [&](std::size_t i) {
+      return kParticleCost + kWallCost * std::popcount(nslots_ > 0 ? wmask_[i] : 0u);
+    });
+    split(row_split_, [&](std::size_t i) {
+      const auto o = std::upper_bound(part_split_.begin() + 1, part_split_.end(), static_cast<int>(i));
+      const int hi = *o, lo = *(o - 1);  // the particle range of i's owner
+      double c = kRowCost + kEntryCost * (row_[i + 1] - row_[i]);
+      for (int k = row_[i]; k < row_[i + 1]; ++k) {
+        c += cidx_[k] >= 0 ? kContactCost : 0.0;
+        c += (nbr_[k] < lo || nbr_[k] >= hi) ? kRemoteCost : 0.0;
+      }
+      return c;
+    });
   }
   for (int q = 0; q < nthreads_ && nthreads_ > 1; ++q) {
     fbuf_[q].resize(N);
