@@ -525,7 +525,7 @@ bool Simulation::rebuild_prepare() {
   if (tnbr_.size() != static_cast<std::size_t>(nthreads_)) tnbr_.resize(nthreads_);
   tbase_.resize(nthreads_);
   // The grid and the large particles, for the list build of every thread.
-  grid_ = Grid{lo, h, rsplit, rsmall, nx, ny, nz};
+  grid_ = Grid{h, rsplit, rsmall, nx, ny, nz};
   large_.clear();
   for (std::size_t i = 0; i < N; ++i)
     if (rad_[i] > rsplit) large_.push_back(static_cast<std::int32_t>(i));

@@ -292,7 +292,7 @@ class Simulation {
   std::vector<std::int32_t> scratch_i_;
   std::vector<std::int32_t> cidx_, carried_slot_;
   std::vector<std::uint32_t> scratch_m_;
-  struct Grid { Vec3 lo; double h = 0, rsplit = 0, rsmall = 0; int nx = 0, ny = 0, nz = 0; };
+  struct Grid { double h = 0, rsplit = 0, rsmall = 0; int nx = 0, ny = 0, nz = 0; };
   Grid grid_;                          // of the rebuild in progress
   std::vector<std::int32_t> large_;    // particles with rad > grid_.rsplit
   struct alignas(64) IdxBuf : std::vector<std::int32_t> {};
