@@ -33,8 +33,12 @@ find_package(Threads REQUIRED)
 # Helper: apply our warning set to a target of ours. -fno-math-errno: no code of ours reads
 # errno after a math call, and without it every std::sqrt in the contact kernels carries a
 # branch to the library call that would set errno (results are unchanged).
+# -fno-trapping-math: no code of ours enables or reads floating-point exceptions (no <cfenv>);
+# it lets the compiler evaluate both sides of a select, so the batched contact kernel
+# (dem/simulation.cpp, pair_forces) vectorises. It changes no value: IEEE results are the
+# same, only traps and exception flags are no longer preserved.
 function(millsim_target_defaults tgt)
-  target_compile_options(${tgt} PRIVATE ${MILLSIM_WARNINGS} -fno-math-errno)
+  target_compile_options(${tgt} PRIVATE ${MILLSIM_WARNINGS} -fno-math-errno -fno-trapping-math)
   target_include_directories(${tgt} PUBLIC ${PROJECT_SOURCE_DIR})
 endfunction()
 

@@ -783,6 +783,21 @@ void Simulation::pair_forces(int tid, double t) {
   // its own buffer, so the particle arrays' cache lines are written only by the thread that
   // owns the particle (part A/D); thread 0 writing them for other threads' particles made
   // their lines move between the cores every step.
+  //
+  // Three stages per batch of up to kBatch candidate entries, taken across rows:
+  //  (1) per chunk of a row's list entries, a branch-free pass computes every distance and
+  //      keeps the entries that touch or have history (as a branch, the touching test was
+  //      mispredicted on a large share of the entries);
+  //  (2) the touching candidates' inputs are gathered into arrays (structure of arrays) and
+  //      the Hertz–Mindlin step (eval_contact, contact.hpp: Eqs. 8, 12, 18) is computed for
+  //      all of them in one branch-free loop the compiler vectorises: the contacts are
+  //      independent, so the chained square roots and divisions of one contact overlap with
+  //      those of the others instead of stalling the core one contact at a time;
+  //  (3) the results are applied in list order: history, energies, forces, impact log,
+  //      ends of contacts. Every quantity is computed with the same operations in the same
+  //      order as eval_contact, and every sum is made in list order, so the results are
+  //      bit-identical to one contact at a time (checked against a brute-force loop over eval_contact:
+  //      tests/dem/test_kernel.cpp).
   const bool direct = nthreads_ == 1;
   Vec3* fb = direct ? frc_.data() : fbuf_[tid].data();
   Vec3* tb = direct ? trq_.data() : tbuf_[tid].data();
@@ -798,50 +813,200 @@ void Simulation::pair_forces(int tid, double t) {
   HistPool& P = pool_[tid];
   const double dt = dt_;
   const int r0 = row_split_[tid], r1 = row_split_[tid + 1];
-  for (int i = r0; i < r1; ++i) {
-    const Vec3 xi = x[i], vi = v[i], wi = w[i];
-    const double ri = rad[i];
-    const PairParams* ppi = &pp_[static_cast<std::size_t>(sp[i]) * ns_];
-    Vec3 fi{}, ti{};
-    double rolli = 0;
-    // Two passes per chunk of the row: (1) distances of all entries, branch-free, keeping
-    // the entries that touch or have history (the touching test is data-dependent: as a
-    // branch it was mispredicted on a large share of the entries); (2) the contacts, in list
-    // order (the same order of summation as one pass: results are bit-identical).
-    constexpr int kChunk = 64;
-    std::int32_t cand[kChunk];
-    double cr2[kChunk];
-    const int k1 = row_[i + 1];
-    for (int kb = row_[i]; kb < k1; kb += kChunk) {
-    const int ke = std::min(k1, kb + kChunk);
-    int nc = 0;
-    for (int k = kb; k < ke; ++k) {
-      const int j = nb[k];
-      const Vec3 d = xi - x[j];
-      const double r2 = dot(d, d);
-      const double sr = ri + rad[j];
-      cand[nc] = k;
-      cr2[nc] = r2;
-      nc += static_cast<int>((r2 < sr * sr) | (hx[k] >= 0));
-    }
+  constexpr int kChunk = 64, kBatch = 2 * kChunk;
+  // Candidates of the batch (list entry, row, squared distance), in list order.
+  std::int32_t ck[kBatch], ci[kBatch];
+  double cr2[kBatch];
+  int nc = 0;
+  // Touching candidates: inputs, then results in place (stage 2).
+  struct alignas(64) Soa {
+    double dx[kBatch], dy[kBatch], dz[kBatch], r2[kBatch], sr[kBatch];
+    double dvx[kBatch], dvy[kBatch], dvz[kBatch], wsx[kBatch], wsy[kBatch], wsz[kBatch];
+    double kn[kBatch], cn[kBatch], kt[kBatch], ct[kBatch], mus[kBatch];
+    double sx[kBatch], sy[kBatch], sz[kBatch];        // spring (in: previous, out: new)
+    double tdx[kBatch], tdy[kBatch], tdz[kBatch];     // tangential damping force (prev / new)
+    double tsx[kBatch], tsy[kBatch], tsz[kBatch];     // tangential spring force (prev / new)
+    double fnd[kBatch], ut[kBatch];                   // normal damping force, spring energy (prev / new)
+    double fx[kBatch], fy[kBatch], fz[kBatch];        // force on a
+    double cx[kBatch], cy[kBatch], cz[kBatch];        // n x ft
+    double fn[kBatch], un[kBatch], wdn[kBatch], wdt[kBatch], wsl[kBatch], delta[kBatch], vn[kBatch];
+  };
+  Soa S;
+  std::int32_t first[kBatch];
+  // The open row (its sums go to the buffers when the next row with candidates begins, or at
+  // the end: rows without candidates add nothing).
+  int cur = -1;
+  Vec3 fi{}, ti{};
+  double rolli = 0;
+  auto flush_row = [&]() {
+    if (cur < 0) return;
+    fb[cur] += fi;
+    if constexpr (F::tangential) tb[cur] += ti;
+    if constexpr (F::rolling) rb[cur] += rolli;
+    fi = Vec3{};
+    ti = Vec3{};
+    rolli = 0;
+  };
+  auto process = [&]() {
+    // (2a) Gather.
+    int m = 0;
     for (int u = 0; u < nc; ++u) {
-      const int k = cand[u];
-      const int j = nb[k];
-      const Vec3 d = xi - x[j];
-      const double r2 = cr2[u];
-      const double rj = rad[j];
+      const int k = ck[u], i = ci[u], j = nb[k];
+      const double sr = rad[i] + rad[j];
+      if (cr2[u] >= sr * sr) continue;  // an end (stage 3)
+      const double ri = rad[i], rj = rad[j];
+      const Vec3 d = x[i] - x[j];
+      const Vec3 dv = v[i] - v[j];
+      const Vec3 ws = ri * w[i] + rj * w[j];
+      const PairParams& p = pp_[static_cast<std::size_t>(sp[i]) * ns_ + sp[j]];
+      S.dx[m] = d.x; S.dy[m] = d.y; S.dz[m] = d.z;
+      S.r2[m] = cr2[u];
+      S.sr[m] = sr;
+      S.dvx[m] = dv.x; S.dvy[m] = dv.y; S.dvz[m] = dv.z;
+      S.wsx[m] = ws.x; S.wsy[m] = ws.y; S.wsz[m] = ws.z;
+      S.kn[m] = p.kn; S.cn[m] = p.cn;
+      const std::int32_t q = hx[k];
+      const bool fresh = q < 0 || P.h[q].touching == 0;
+      first[m] = fresh;
+      if (fresh) {  // eval_contact: h = ContactHist{}
+        S.fnd[m] = 0;
+        if constexpr (F::tangential) {
+          S.sx[m] = S.sy[m] = S.sz[m] = 0;
+          S.tdx[m] = S.tdy[m] = S.tdz[m] = 0;
+          S.tsx[m] = S.tsy[m] = S.tsz[m] = 0;
+          S.ut[m] = 0;
+        }
+      } else {
+        const ContactHist& h = P.h[q];
+        S.fnd[m] = h.fnd_prev;
+        if constexpr (F::tangential) {
+          S.sx[m] = h.spring.x; S.sy[m] = h.spring.y; S.sz[m] = h.spring.z;
+          S.tdx[m] = h.ftd_prev.x; S.tdy[m] = h.ftd_prev.y; S.tdz[m] = h.ftd_prev.z;
+          S.tsx[m] = h.fts_prev.x; S.tsy[m] = h.fts_prev.y; S.tsz[m] = h.fts_prev.z;
+          S.ut[m] = h.ut_prev;
+        }
+      }
+      if constexpr (F::tangential) { S.kt[m] = p.kt; S.ct[m] = p.ct; S.mus[m] = p.mu_s; }
+      ++m;
+    }
+    // (2b) The contact step of eval_contact, same operations in the same order, branch-free,
+    // in three short loops: each chains square roots and divisions, and a short loop body lets
+    // the core keep many contacts in flight (one long body was bound by that chain's latency).
+#pragma omp simd
+    for (int u = 0; u < m; ++u) {
+      const double dist = std::sqrt(S.r2[u]);
+      const double inv = 1.0 / dist;
+      const double nx = S.dx[u] * inv, ny = S.dy[u] * inv, nz = S.dz[u] * inv;
+      const double delta = S.sr[u] - dist;
+      // vrel = (v_i - v_j) - (r_i w_i + r_j w_j) x n
+      const double vx = S.dvx[u] - (S.wsy[u] * nz - S.wsz[u] * ny);
+      const double vy = S.dvy[u] - (S.wsz[u] * nx - S.wsx[u] * nz);
+      const double vz = S.dvz[u] - (S.wsx[u] * ny - S.wsy[u] * nx);
+      const double sd = std::sqrt(delta);
+      S.dx[u] = nx; S.dy[u] = ny; S.dz[u] = nz;     // now: the unit normal
+      S.dvx[u] = vx; S.dvy[u] = vy; S.dvz[u] = vz;  // now: vrel
+      S.delta[u] = delta;
+      S.r2[u] = sd;                                 // now: delta^(1/2)
+      S.sr[u] = std::sqrt(sd);                      // now: delta^(1/4)
+    }
+#pragma omp simd
+    for (int u = 0; u < m; ++u) {
+      const double nx = S.dx[u], ny = S.dy[u], nz = S.dz[u];
+      const double vx = S.dvx[u], vy = S.dvy[u], vz = S.dvz[u];
+      const double delta = S.delta[u], sd = S.r2[u], qd = S.sr[u];
+      const double vn = vx * nx + vy * ny + vz * nz;
+      // Eq. 8
+      const double fne = S.kn[u] * delta * sd;
+      S.un[u] = 0.4 * fne * delta;
+      double fnd = -S.cn[u] * qd * vn;
+      double fn = fne + fnd;
+      if constexpr (F::clip) {
+        const bool neg = fn < 0.0;
+        fnd = neg ? -fne : fnd;
+        fn = neg ? 0.0 : fn;
+      }
+      S.wdn[u] = -0.5 * (S.fnd[u] + fnd) * vn * dt;
+      S.fnd[u] = fnd;
+      S.fn[u] = fn;
+      S.vn[u] = vn;
+      S.fx[u] = fn * nx; S.fy[u] = fn * ny; S.fz[u] = fn * nz;
+      if constexpr (F::tangential) {
+        const double vtx = vx - vn * nx, vty = vy - vn * ny, vtz = vz - vn * nz;
+        // Spring rotated into the current tangent plane, magnitude kept (Eq. 12).
+        double sx = S.sx[u], sy = S.sy[u], sz = S.sz[u];
+        const double s2 = sx * sx + sy * sy + sz * sz;
+        const double sn = sx * nx + sy * ny + sz * nz;
+        double rx = sx - sn * nx, ry = sy - sn * ny, rz = sz - sn * nz;
+        const double s2n = rx * rx + ry * ry + rz * rz;
+        const double facv = std::sqrt(s2 / s2n);  // every lane, then selected
+        const double fac = s2n > 0.0 ? facv : 1.0;
+        rx *= fac; ry *= fac; rz *= fac;
+        const bool rot = s2 > 0.0;
+        sx = rot ? rx : sx; sy = rot ? ry : sy; sz = rot ? rz : sz;
+        S.sx[u] = sx + vtx * dt; S.sy[u] = sy + vty * dt; S.sz[u] = sz + vtz * dt;
+        S.dvx[u] = vtx; S.dvy[u] = vty; S.dvz[u] = vtz;  // now: vt
+      }
+    }
+    if constexpr (F::tangential) {
+#pragma omp simd
+      for (int u = 0; u < m; ++u) {
+        const double nx = S.dx[u], ny = S.dy[u], nz = S.dz[u];
+        const double vtx = S.dvx[u], vty = S.dvy[u], vtz = S.dvz[u];
+        const double fn = S.fn[u];
+        double sx = S.sx[u], sy = S.sy[u], sz = S.sz[u];
+        const double st = S.kt[u] * S.r2[u];
+        const double gt = S.ct[u] * S.sr[u];
+        double tsx = -st * sx, tsy = -st * sy, tsz = -st * sz;
+        double tdx = -gt * vtx, tdy = -gt * vty, tdz = -gt * vtz;
+        double ftx = tsx + tdx, fty = tsy + tdy, ftz = tsz + tdz;
+        const double fmax = S.mus[u] * std::fabs(fn);
+        const double ft2 = ftx * ftx + fty * fty + ftz * ftz;
+        // Coulomb limit: force at mu_s |F_n|, spring truncated to it, no damping part.
+        const bool slide = ft2 > fmax * fmax;
+        const double scv = fmax / std::sqrt(ft2);
+        const double sc = slide ? scv : 1.0;
+        ftx *= sc; fty *= sc; ftz *= sc;
+        const double ist = -1.0 / st;
+        sx = slide ? ftx * ist : sx; sy = slide ? fty * ist : sy; sz = slide ? ftz * ist : sz;
+        tsx = slide ? ftx : tsx; tsy = slide ? fty : tsy; tsz = slide ? ftz : tsz;
+        tdx = slide ? 0.0 : tdx; tdy = slide ? 0.0 : tdy; tdz = slide ? 0.0 : tdz;
+        const double ut = 0.5 * st * (sx * sx + sy * sy + sz * sz);
+        S.wdt[u] = -0.5 * ((S.tdx[u] + tdx) * vtx + (S.tdy[u] + tdy) * vty + (S.tdz[u] + tdz) * vtz) * dt;
+        S.wsl[u] = -0.5 * ((S.tsx[u] + tsx) * vtx + (S.tsy[u] + tsy) * vty + (S.tsz[u] + tsz) * vtz) * dt -
+                   (ut - S.ut[u]);
+        S.sx[u] = sx; S.sy[u] = sy; S.sz[u] = sz;
+        S.tdx[u] = tdx; S.tdy[u] = tdy; S.tdz[u] = tdz;
+        S.tsx[u] = tsx; S.tsy[u] = tsy; S.tsz[u] = tsz;
+        S.ut[u] = ut;
+        S.fx[u] += ftx; S.fy[u] += fty; S.fz[u] += ftz;
+        // n x ft (torques: tau_a = -R_a n x ft, tau_b = -R_b n x ft)
+        S.cx[u] = ny * ftz - nz * fty;
+        S.cy[u] = nz * ftx - nx * ftz;
+        S.cz[u] = nx * fty - ny * ftx;
+      }
+    }
+    // (3) Apply, in list order.
+    m = 0;
+    for (int u = 0; u < nc; ++u) {
+      const int k = ck[u], i = ci[u], j = nb[k];
+      if (i != cur) {
+        flush_row();
+        cur = i;
+      }
+      const double ri = rad[i], rj = rad[j];
       const double sr = ri + rj;
-      if (r2 >= sr * sr) {
+      if (cr2[u] >= sr * sr) {
         if (const std::int32_t q = hx[k]; q >= 0) {
           ContactHist& h = P.h[q];
           hx[k] = -1;
           P.free.push_back(q);
-          const double dist = std::sqrt(r2);
+          const Vec3 d = x[i] - x[j];
+          const double dist = std::sqrt(cr2[u]);
           const Vec3 n = d * (1.0 / dist);
-          const Vec3 vrel = (vi - v[j]) - cross(ri * wi + rj * w[j], n);
+          const Vec3 vrel = (v[i] - v[j]) - cross(ri * w[i] + rj * w[j], n);
           end_contact<F>(n, vrel, dt, h, F::log ? &P.l[q] : nullptr, acc);
           if constexpr (F::log) {
-            const PairParams& p = ppi[sp[j]];
+            const PairParams& p = pp_[static_cast<std::size_t>(sp[i]) * ns_ + sp[j]];
             if (p.log_type >= 0) {
               const LogHist& l = P.l[q];
               tev_[tid].push_back({l.t_start, t, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak,
@@ -853,38 +1018,79 @@ void Simulation::pair_forces(int tid, double t) {
         }
         continue;
       }
-      const double dist = std::sqrt(r2);
-      const Vec3 n = d * (1.0 / dist);
-      const double delta = sr - dist;
-      const Vec3 vrel = (vi - v[j]) - cross(ri * wi + rj * w[j], n);
-      const PairParams& p = ppi[sp[j]];
       std::int32_t q = hx[k];
-      if (q < 0) {  // new contact: a slot of this thread's pool (stale data: touching = 0)
+      if (q < 0) {  // new contact: a slot of this thread's pool
         q = P.acquire(F::log);
         hx[k] = q;
-        P.h[q].touching = 0;
       }
       ContactHist& h = P.h[q];
-      const ContactOut o = eval_contact<F>(p, n, delta, vrel, dt, t, h,
-                                           F::log ? &P.l[q] : nullptr, acc);
-      fi += o.force;
-      fb[j] -= o.force;
+      if (first[m]) {
+        h = ContactHist{};
+        h.touching = 1;
+      }
+      h.un = S.un[m];
+      acc.d_normal += S.wdn[m];
+      h.fnd_prev = S.fnd[m];
+      const Vec3 force{S.fx[m], S.fy[m], S.fz[m]};
       if constexpr (F::tangential) {
-        const Vec3 c = cross(n, o.ft);
+        h.spring = Vec3{S.sx[m], S.sy[m], S.sz[m]};
+        acc.d_tangential += S.wdt[m];
+        acc.d_sliding += S.wsl[m];
+        h.ftd_prev = Vec3{S.tdx[m], S.tdy[m], S.tdz[m]};
+        h.fts_prev = Vec3{S.tsx[m], S.tsy[m], S.tsz[m]};
+        h.ut_prev = S.ut[m];
+      }
+      if constexpr (F::log) {
+        LogHist* lh = &P.l[q];
+        if (first[m]) {
+          const PairParams& p = pp_[static_cast<std::size_t>(sp[i]) * ns_ + sp[j]];
+          *lh = LogHist{};
+          lh->e_coll = 0.5 * p.m_R * S.vn[m] * S.vn[m];  // Eqs. 16-17
+          lh->t_start = t;
+        }
+        lh->ed_n += S.wdn[m];
+        lh->ed_t += F::tangential ? S.wdt[m] : 0.0;
+        if (S.fn[m] > lh->f_peak) lh->f_peak = S.fn[m];
+        if (S.delta[m] > lh->d_peak) lh->d_peak = S.delta[m];
+      }
+      fi += force;
+      fb[j] -= force;
+      if constexpr (F::tangential) {
+        const Vec3 c{S.cx[m], S.cy[m], S.cz[m]};
         ti -= ri * c;
         tb[j] -= rj * c;
       }
       if constexpr (F::rolling) {
-        const double m = p.mu_r * std::fabs(o.fn);
-        rolli += m * ri;
-        rb[j] += m * rj;
+        const double mr = pp_[static_cast<std::size_t>(sp[i]) * ns_ + sp[j]].mu_r * std::fabs(S.fn[m]);
+        rolli += mr * ri;
+        rb[j] += mr * rj;
       }
+      ++m;
     }
+    nc = 0;
+  };
+  for (int i = r0; i < r1; ++i) {
+    const Vec3 xi = x[i];
+    const double ri = rad[i];
+    const int k1 = row_[i + 1];
+    for (int kb = row_[i]; kb < k1; kb += kChunk) {
+      const int ke = std::min(k1, kb + kChunk);
+      // (1) Candidates, branch-free.
+      for (int k = kb; k < ke; ++k) {
+        const int j = nb[k];
+        const Vec3 d = xi - x[j];
+        const double r2 = dot(d, d);
+        const double sr = ri + rad[j];
+        ck[nc] = k;
+        ci[nc] = i;
+        cr2[nc] = r2;
+        nc += static_cast<int>((r2 < sr * sr) | (hx[k] >= 0));
+      }
+      if (nc > kBatch - kChunk) process();
     }
-    fb[i] += fi;
-    if constexpr (F::tangential) tb[i] += ti;
-    if constexpr (F::rolling) rb[i] += rolli;
   }
+  process();
+  flush_row();
   acc_[tid] = acc;
 }
 

@@ -1,0 +1,235 @@
+// The engine's pair loop (neighbour list, candidate pass, batched and vectorised contact
+// step, history pools, per-row sums) against an independent brute-force reference: every
+// pair of a dense, colliding cluster visited one at a time with the scalar contact law
+// eval_contact (contact.hpp, Eqs. 8, 12, 15, 18), its own history map keyed by the pair of
+// ids, its own pair parameters computed here from science.md §4, and its own velocity
+// Verlet integration (the same scheme as the engine: half kick, drift, forces with the
+// half-step velocities, half kick; rolling resistance type A, Eq. 15, as a torque opposing
+// the particle's spin). The two differ only in the order of summation (round-off), so they
+// must agree to round-off amplified by the collisions: positions to 1e-12 m, velocities to
+// 1e-9 of the largest speed, energies to 1e-9 relative.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <numbers>
+#include <random>
+#include <utility>
+#include <vector>
+
+#include "dem/contact.hpp"
+#include "dem/simulation.hpp"
+
+using namespace millsim::dem;
+
+namespace {
+
+// science.md §4 (Eqs. 8, 12, 17) for spheres a, b.
+PairParams ref_params(const Material& ma, const Material& mb, double ra, double rb, double mass_a,
+                      double mass_b, const Interaction& in) {
+  const double pi = std::numbers::pi;
+  const double estar = 1.0 / ((1 - ma.poisson * ma.poisson) / (2 * ma.shear_modulus * (1 + ma.poisson)) +
+                              (1 - mb.poisson * mb.poisson) / (2 * mb.shear_modulus * (1 + mb.poisson)));
+  const double gstar = 1.0 / ((2 - ma.poisson) / ma.shear_modulus + (2 - mb.poisson) / mb.shear_modulus);
+  const double rstar = ra * rb / (ra + rb);
+  const double mstar = mass_a * mass_b / (mass_a + mass_b);
+  const double le = std::log(in.restitution);
+  const double beta = le / std::sqrt(le * le + pi * pi);
+  PairParams p;
+  p.kn = 4.0 / 3.0 * estar * std::sqrt(rstar);
+  p.cn = -2.0 * std::sqrt(5.0 / 6.0) * beta * std::sqrt(2.0 * estar * std::sqrt(rstar) * mstar);
+  p.kt = 8.0 * gstar * std::sqrt(rstar);
+  p.ct = -2.0 * std::sqrt(5.0 / 6.0) * beta * std::sqrt(8.0 * gstar * std::sqrt(rstar) * mstar);
+  p.mu_s = in.sliding_friction;
+  p.mu_r = in.rolling_friction;
+  p.m_R = 2.0 * mass_a * mass_b / (mass_a + mass_b);
+  return p;
+}
+
+struct Outcome {
+  double max_dx = 0, max_dv = 0, max_dw = 0, vscale = 0, wscale = 0;
+  EnergyTotals eng, ref;
+  std::size_t touching_eng = 0, touching_ref = 0, contacts_seen = 0, sliding_seen = 0;
+};
+
+template <bool Clip>
+Outcome run_cluster(int threads, int steps) {
+  Scene s;
+  s.materials.push_back({"glass", 1e7, 0.3, 2500});
+  s.materials.push_back({"alumina", 2e7, 0.25, 4000});
+  const Interaction in{0.7, 0.5, 0.02};
+  s.set_interaction(0, 0, in);
+  s.set_interaction(0, 1, in);
+  s.set_interaction(1, 1, in);
+  // Feed beads of 1 mm and media of 2.5 mm radius (ratio 2.5: the list's large-particle rows).
+  s.species.push_back({"feed", 0, Role::Feed, 0.001, 0});
+  s.species.push_back({"media", 1, Role::Media, 0.0025, 0});
+  s.effects.tangential = s.effects.rolling = s.effects.impact_log = true;
+  s.effects.gravity = false;
+  s.attraction = Clip ? Attraction::Clip : Attraction::Allow;
+  s.dt = 2e-6;
+  Simulation sim(s, threads);
+  const Vec3 lo{-0.009, -0.009, -0.009}, hi{0.009, 0.009, 0.009};
+  sim.insert_in_box(1, 12, lo, hi, 7);
+  sim.insert_in_box(0, 200, lo, hi, 11);
+  const int N = static_cast<int>(sim.size());
+  // Converging velocities with a random part, random spins: many contacts start, slide, end.
+  std::mt19937_64 g(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int id = 0; id < N; ++id) {
+    const Vec3 x = sim.position_of(id);
+    sim.velocity_of(id) = -40.0 * x + 0.3 * Vec3{u(g), u(g), u(g)};
+    sim.angular_velocity_of(id) = 300.0 * Vec3{u(g), u(g), u(g)};
+  }
+  // The reference's own copy of the initial state, by id.
+  std::vector<Vec3> x(N), v(N), w(N);
+  std::vector<double> r(N), m(N), I(N);
+  std::vector<int> sp(N);
+  for (int id = 0; id < N; ++id) {
+    const std::size_t k = sim.index_of(id);
+    x[id] = sim.positions()[k];
+    v[id] = sim.velocities()[k];
+    w[id] = sim.angular_velocities()[k];
+    sp[id] = sim.species()[k];
+    r[id] = s.species[sp[id]].radius;
+    m[id] = 4.0 / 3.0 * std::numbers::pi * r[id] * r[id] * r[id] * s.materials[s.species[sp[id]].material].density;
+    I[id] = 0.4 * m[id] * r[id] * r[id];
+  }
+  std::vector<PairParams> pp(4);
+  for (int a = 0; a < 2; ++a)
+    for (int b = 0; b < 2; ++b) {
+      const double ra = s.species[a].radius, rb = s.species[b].radius;
+      const Material& ma = s.materials[s.species[a].material];
+      const Material& mb = s.materials[s.species[b].material];
+      pp[a * 2 + b] = ref_params(ma, mb, ra, rb, 4.0 / 3.0 * std::numbers::pi * ra * ra * ra * ma.density,
+                                 4.0 / 3.0 * std::numbers::pi * rb * rb * rb * mb.density, in);
+    }
+  using F = Flags<true, true, true, Clip>;
+  std::map<std::pair<int, int>, std::pair<ContactHist, LogHist>> hist;
+  EnergyAcc acc;
+  double d_rolling = 0;
+  std::vector<Vec3> f(N), tq(N);
+  std::vector<double> roll(N);
+  Outcome out;
+  const double dt = s.dt, hdt = 0.5 * dt;
+  double t = 0;
+  auto forces = [&]() {
+    for (int i = 0; i < N; ++i) { f[i] = Vec3{}; tq[i] = Vec3{}; roll[i] = 0; }
+    for (int a = 0; a < N; ++a)
+      for (int b = a + 1; b < N; ++b) {
+        const Vec3 d = x[a] - x[b];
+        const double r2 = dot(d, d), sr = r[a] + r[b];
+        const auto key = std::make_pair(a, b);
+        auto it = hist.find(key);
+        if (r2 >= sr * sr) {
+          if (it != hist.end()) {
+            const Vec3 n = d * (1.0 / std::sqrt(r2));
+            const Vec3 vrel = (v[a] - v[b]) - cross(r[a] * w[a] + r[b] * w[b], n);
+            end_contact<F>(n, vrel, dt, it->second.first, &it->second.second, acc);
+            hist.erase(it);
+          }
+          continue;
+        }
+        if (it == hist.end()) {
+          it = hist.emplace(key, std::pair<ContactHist, LogHist>{}).first;
+          ++out.contacts_seen;
+        }
+        const double dist = std::sqrt(r2);
+        const Vec3 n = d * (1.0 / dist);
+        const Vec3 vrel = (v[a] - v[b]) - cross(r[a] * w[a] + r[b] * w[b], n);
+        const PairParams& p = pp[sp[a] * 2 + sp[b]];
+        const ContactOut o = eval_contact<F>(p, n, sr - dist, vrel, dt, t, it->second.first, &it->second.second, acc);
+        if (std::fabs(dot(o.ft, o.ft) - p.mu_s * p.mu_s * o.fn * o.fn) < 1e-9 * o.fn * o.fn) ++out.sliding_seen;
+        f[a] += o.force;
+        f[b] -= o.force;
+        const Vec3 c = cross(n, o.ft);
+        tq[a] -= r[a] * c;
+        tq[b] -= r[b] * c;
+        const double mr = p.mu_r * std::fabs(o.fn);
+        roll[a] += mr * r[a];
+        roll[b] += mr * r[b];
+      }
+  };
+  // Rolling resistance type A (Eq. 15): torque sum(mu_r |F_n| R) opposing the spin.
+  auto rolling_torque = [&](std::vector<Vec3>& wh) {
+    for (int i = 0; i < N; ++i) {
+      wh[i] = Vec3{};
+      const double wn = norm(w[i]);
+      if (roll[i] > 0 && wn > 0) {
+        wh[i] = w[i] * (1.0 / wn);
+        tq[i] -= roll[i] * wh[i];
+      }
+    }
+  };
+  std::vector<Vec3> wh(N);
+  forces();
+  rolling_torque(wh);
+  for (int n = 0; n < steps; ++n) {
+    for (int i = 0; i < N; ++i) {
+      v[i] += (hdt / m[i]) * f[i];
+      w[i] += (hdt / I[i]) * tq[i];
+      x[i] += dt * v[i];
+    }
+    t = (n + 1) * dt;
+    forces();
+    rolling_torque(wh);
+    for (int i = 0; i < N; ++i) {
+      v[i] += (hdt / m[i]) * f[i];
+      w[i] += (hdt / I[i]) * tq[i];
+      d_rolling += roll[i] * dot(wh[i], w[i]) * dt;
+    }
+  }
+  sim.step(steps);
+  for (int id = 0; id < N; ++id) {
+    const std::size_t k = sim.index_of(id);
+    out.max_dx = std::max(out.max_dx, norm(sim.positions()[k] - x[id]));
+    out.max_dv = std::max(out.max_dv, norm(sim.velocities()[k] - v[id]));
+    out.max_dw = std::max(out.max_dw, norm(sim.angular_velocities()[k] - w[id]));
+    out.vscale = std::max(out.vscale, norm(v[id]));
+    out.wscale = std::max(out.wscale, norm(w[id]));
+  }
+  out.eng = sim.energy();
+  out.ref.d_normal = acc.d_normal;
+  out.ref.d_tangential = acc.d_tangential;
+  out.ref.d_sliding = acc.d_sliding;
+  out.ref.d_rolling = d_rolling;
+  out.touching_eng = sim.touching_contacts();
+  out.touching_ref = hist.size();
+  return out;
+}
+
+template <bool Clip>
+void check(int threads) {
+  const Outcome o = run_cluster<Clip>(threads, 1500);
+  SCOPED_TRACE(::testing::Message() << "threads " << threads << ", clip " << Clip);
+  // The cluster must exercise the kernel: contacts starting, ending and sliding.
+  EXPECT_GT(o.contacts_seen, 300u);
+  EXPECT_GT(o.sliding_seen, 100u);
+  EXPECT_GT(o.touching_ref, 10u);
+  std::printf("contacts %zu, sliding steps %zu, touching at the end %zu; |dx| %.2e m, |dv| %.2e (of %.2e), |dw| %.2e (of %.2e); energies %.3e %.3e %.3e %.3e J\n", o.contacts_seen, o.sliding_seen, o.touching_ref, o.max_dx, o.max_dv, o.vscale, o.max_dw, o.wscale, o.ref.d_normal, o.ref.d_tangential, o.ref.d_sliding, o.ref.d_rolling);
+  EXPECT_EQ(o.touching_eng, o.touching_ref);
+  EXPECT_LT(o.max_dx, 1e-12);
+  EXPECT_LT(o.max_dv, 1e-9 * o.vscale);
+  EXPECT_LT(o.max_dw, 1e-9 * o.wscale);
+  auto rel = [](double a, double b) { return std::fabs(a - b) / std::max(std::fabs(b), 1e-300); };
+  EXPECT_LT(rel(o.eng.d_normal, o.ref.d_normal), 1e-9) << o.eng.d_normal << " vs " << o.ref.d_normal;
+  EXPECT_LT(rel(o.eng.d_tangential, o.ref.d_tangential), 1e-9) << o.eng.d_tangential << " vs " << o.ref.d_tangential;
+  EXPECT_LT(rel(o.eng.d_sliding, o.ref.d_sliding), 1e-9) << o.eng.d_sliding << " vs " << o.ref.d_sliding;
+  EXPECT_LT(rel(o.eng.d_rolling, o.ref.d_rolling), 1e-9) << o.eng.d_rolling << " vs " << o.ref.d_rolling;
+  EXPECT_GT(o.ref.d_normal, 0);
+  EXPECT_GT(o.ref.d_sliding, 0);
+  EXPECT_GT(o.ref.d_rolling, 0);
+}
+
+}  // namespace
+
+TEST(Kernel, PairLoopEqualsBruteForceScalarKernel) {
+  check<false>(1);
+  check<false>(2);
+}
+
+TEST(Kernel, PairLoopEqualsBruteForceScalarKernelClipped) {
+  check<true>(1);
+  check<true>(3);
+}
