@@ -454,6 +454,7 @@ bool Simulation::rebuild_prepare() {
         row_split_[0] = 0;
         part_split_.resize(nthreads_ + 1);
         for (int q = 0; q <= nthreads_; ++q) part_split_[q] = static_cast<int>(N * q / nthreads_);
+        build_foreign();
       }
       xref_ = pos_;
       list_valid_ = true;
@@ -741,6 +742,39 @@ void Simulation::rebuild_partition() {
     tbuf_[q].resize(N);
     rbuf_[q].resize(N);
   }
+  build_foreign();
+}
+
+void Simulation::build_foreign() {
+  const int T = nthreads_;
+  foreign_.resize(T);
+  fsplit_.resize(T);
+  const std::size_t N = pos_.size();
+  if (T < 2 || row_split_.size() != static_cast<std::size_t>(T) + 1 ||
+      part_split_.size() != static_cast<std::size_t>(T) + 1 || row_.size() != N + 1 ||
+      static_cast<std::size_t>(row_split_[T]) != N) {  // no valid list: the next step rebuilds
+    for (int t = 0; t < T; ++t) { foreign_[t].clear(); fsplit_[t].assign(T + 1, 0); }
+    return;
+  }
+  std::vector<std::uint8_t>& seen = fseen_;
+  for (int t = 0; t < T; ++t) {
+    const int p0 = part_split_[t], p1 = part_split_[t + 1];
+    auto& out = foreign_[t];
+    out.clear();
+    seen.assign(N, 0);
+    auto add = [&](int j) {
+      if ((j < p0 || j >= p1) && !seen[j]) { seen[j] = 1; out.push_back(j); }
+    };
+    for (int i = row_split_[t]; i < row_split_[t + 1]; ++i) {
+      add(i);
+      for (int k = row_[i]; k < row_[i + 1]; ++k) add(nbr_[k]);
+    }
+    std::sort(out.begin(), out.end());
+    auto& fs = fsplit_[t];
+    fs.assign(T + 1, 0);
+    for (int u = 0; u <= T; ++u)
+      fs[u] = static_cast<int>(std::lower_bound(out.begin(), out.end(), part_split_[u]) - out.begin());
+  }
 }
 
 void Simulation::end_unmatched(bool logging) {
@@ -799,9 +833,15 @@ void Simulation::pair_forces(int tid, double t) {
   //      bit-identical to one contact at a time (checked against a brute-force loop over eval_contact:
   //      tests/dem/test_kernel.cpp).
   const bool direct = nthreads_ == 1;
-  Vec3* fb = direct ? frc_.data() : fbuf_[tid].data();
-  Vec3* tb = direct ? trq_.data() : tbuf_[tid].data();
-  double* rb = direct ? roll_.data() : rbuf_[tid].data();
+  Vec3* const fo = frc_.data();  // own particles: straight into the arrays
+  Vec3* const to = trq_.data();
+  double* const ro = roll_.data();
+  Vec3* const ff = direct ? fo : fbuf_[tid].data();  // another thread's: into the buffer
+  Vec3* const tf = direct ? to : tbuf_[tid].data();
+  double* const rf = direct ? ro : rbuf_[tid].data();
+  const unsigned p0 = static_cast<unsigned>(part_split_[tid]);
+  const unsigned pn = static_cast<unsigned>(part_split_[tid + 1]) - p0;
+  auto own = [&](int j) { return static_cast<unsigned>(j) - p0 < pn; };
   EnergyAcc acc = acc_[tid];  // local copy (registers), written back at the end
   const Vec3* x = pos_.data();
   const Vec3* v = vel_.data();
@@ -840,9 +880,10 @@ void Simulation::pair_forces(int tid, double t) {
   double rolli = 0;
   auto flush_row = [&]() {
     if (cur < 0) return;
-    fb[cur] += fi;
-    if constexpr (F::tangential) tb[cur] += ti;
-    if constexpr (F::rolling) rb[cur] += rolli;
+    const bool o = own(cur);
+    (o ? fo : ff)[cur] += fi;
+    if constexpr (F::tangential) (o ? to : tf)[cur] += ti;
+    if constexpr (F::rolling) (o ? ro : rf)[cur] += rolli;
     fi = Vec3{};
     ti = Vec3{};
     rolli = 0;
@@ -1053,17 +1094,18 @@ void Simulation::pair_forces(int tid, double t) {
         if (S.fn[m] > lh->f_peak) lh->f_peak = S.fn[m];
         if (S.delta[m] > lh->d_peak) lh->d_peak = S.delta[m];
       }
+      const bool oj = own(j);
       fi += force;
-      fb[j] -= force;
+      (oj ? fo : ff)[j] -= force;
       if constexpr (F::tangential) {
         const Vec3 c{S.cx[m], S.cy[m], S.cz[m]};
         ti -= ri * c;
-        tb[j] -= rj * c;
+        (oj ? to : tf)[j] -= rj * c;
       }
       if constexpr (F::rolling) {
         const double mr = pp_[static_cast<std::size_t>(sp[i]) * ns_ + sp[j]].mu_r * std::fabs(S.fn[m]);
         rolli += mr * ri;
-        rb[j] += mr * rj;
+        (oj ? ro : rf)[j] += mr * rj;
       }
       ++m;
     }
@@ -1242,19 +1284,29 @@ void Simulation::run_steps(std::int64_t n) {
       phase += now - clk;
       clk = now;
     };
-    const int p0 = part_split_[tid], p1 = part_split_[tid + 1];
+    // This thread's particles; re-read after every rebuild (a new partition: pair_forces writes
+    // the forces of the particles it owns by it straight into the arrays).
+    int p0 = part_split_[tid], p1 = part_split_[tid + 1];
     double t = t0, phi = phi0;
     // Part D: the threads' force buffers, walls, gravity, rolling resistance, and
     // (kick) the second half kick of the thread's own particles.
     auto part_d = [&](bool kick, double tt, double om, double ph) {
       if (nthreads_ > 1) {
-        for (int i = p0; i < p1; ++i)
-          for (int q = 0; q < nthreads_; ++q) {  // frc_[i] is 0 here (part A): same sum
-            frc_[i] += fbuf_[q][i];
-            fbuf_[q][i] = Vec3{};
-            if constexpr (F::tangential) { trq_[i] += tbuf_[q][i]; tbuf_[q][i] = Vec3{}; }
-            if constexpr (F::rolling) { roll_[i] += rbuf_[q][i]; rbuf_[q][i] = 0.0; }
+        // The other threads' contributions to this thread's particles, in thread order.
+        for (int q = 0; q < nthreads_; ++q) {
+          if (q == tid) continue;
+          const std::int32_t* fl = foreign_[q].data();
+          Vec3* __restrict fq = fbuf_[q].data();
+          Vec3* __restrict tqb = tbuf_[q].data();
+          double* __restrict rq = rbuf_[q].data();
+          for (int e = fsplit_[q][tid]; e < fsplit_[q][tid + 1]; ++e) {
+            const int i = fl[e];
+            frc_[i] += fq[i];
+            fq[i] = Vec3{};
+            if constexpr (F::tangential) { trq_[i] += tqb[i]; tqb[i] = Vec3{}; }
+            if constexpr (F::rolling) { roll_[i] += rq[i]; rq[i] = 0.0; }
           }
+        }
         mark(pt.reduce);
       }
       if (nslots_ > 0) {
@@ -1382,6 +1434,8 @@ void Simulation::run_steps(std::int64_t n) {
 #pragma omp single
         t_rebuild_ = t;
         rebuild_team(tid);
+        p0 = part_split_[tid];
+        p1 = part_split_[tid + 1];
         mark(pt.rebuild);
 #pragma omp barrier
         mark(pt.wait);

@@ -271,7 +271,15 @@ class Simulation {
   std::vector<HistPool> pool_;
   std::vector<int> row_split_;      // thread t: rows [row_split_[t], row_split_[t+1])
   std::vector<int> part_split_;     // thread t: particles for per-particle loops
-  // Per-thread buffers (thread 0 writes the main arrays).
+  // Per-thread buffers of pair forces on particles another thread owns (2+ threads): thread t
+  // writes its own particles' forces straight into the particle arrays, the others' into
+  // fbuf_[t]; foreign_[t] lists (sorted) every particle t may write there (its rows' particles
+  // and neighbours outside its particle range), fsplit_[t][u] where owner u's begin in it.
+  // The owner adds and clears only those entries (part D): no sweep over all N particles.
+  std::vector<std::vector<std::int32_t>> foreign_;
+  std::vector<std::vector<int>> fsplit_;
+  void build_foreign();
+  std::vector<std::uint8_t> fseen_;  // scratch of build_foreign
   std::vector<std::vector<Vec3>> fbuf_, tbuf_;
   std::vector<std::vector<double>> rbuf_;
   std::vector<EnergyAcc> acc_;

@@ -159,6 +159,7 @@ void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
                             row_split_.size() == static_cast<std::size_t>(nthreads_) + 1 &&
                             part_split_.size() == static_cast<std::size_t>(nthreads_) + 1;
   list_valid_ = s.list_valid && partition_ok;
+  build_foreign();  // the buffers' entries of the saved partition
   if (spec != nullptr && s.sampling) begin_sampling(spec, s.t_sample0, s.window_len, s.raw);
   else sampling_ = false;
 }
