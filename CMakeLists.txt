@@ -38,7 +38,7 @@ find_package(Threads REQUIRED)
 # (dem/simulation.cpp, pair_forces) vectorises. It changes no value: IEEE results are the
 # same, only traps and exception flags are no longer preserved.
 function(millsim_target_defaults tgt)
-  target_compile_options(${tgt} PRIVATE ${MILLSIM_WARNINGS} -fno-math-errno -fno-trapping-math)
+  target_compile_options(${tgt} PRIVATE ${MILLSIM_WARNINGS} -fno-math-errno -fno-trapping-math -ffp-contract=off)
   target_include_directories(${tgt} PUBLIC ${PROJECT_SOURCE_DIR})
 endfunction()
 

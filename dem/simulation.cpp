@@ -55,6 +55,136 @@ void permute(std::vector<T>& v, const std::vector<std::int32_t>& order, std::siz
   v.swap(tmp);
 }
 
+constexpr int kBatch = 128;  // contacts per batch of the pair loop (its arrays stay in L1: 256 was 30 % slower)
+// The touching contacts of a batch of the pair loop: inputs, then results in place.
+struct alignas(64) Soa {
+  double dx[kBatch], dy[kBatch], dz[kBatch], r2[kBatch], sr[kBatch];
+  double dvx[kBatch], dvy[kBatch], dvz[kBatch], wsx[kBatch], wsy[kBatch], wsz[kBatch];
+  double kn[kBatch], cn[kBatch], kt[kBatch], ct[kBatch], mus[kBatch];
+  double sx[kBatch], sy[kBatch], sz[kBatch];        // spring (in: previous, out: new)
+  double tdx[kBatch], tdy[kBatch], tdz[kBatch];     // tangential damping force (prev / new)
+  double tsx[kBatch], tsy[kBatch], tsz[kBatch];     // tangential spring force (prev / new)
+  double fnd[kBatch], ut[kBatch];                   // normal damping force, spring energy (prev / new)
+  double fx[kBatch], fy[kBatch], fz[kBatch];        // force on a
+  double cx[kBatch], cy[kBatch], cz[kBatch];        // n x ft
+  double fn[kBatch], un[kBatch], wdn[kBatch], wdt[kBatch], wsl[kBatch], delta[kBatch], vn[kBatch];
+};
+
+// The contact step of eval_contact (contact.hpp: Eqs. 8, 12, 18) for the m contacts of a batch,
+// same operations in the same order, branch-free, in three short loops: each chains square
+// roots and divisions, and a short loop body lets the core keep many contacts in flight (one
+// long body was bound by that chain's latency).
+template <bool Tangential, bool Clip>
+[[gnu::always_inline]] inline void contact_step(Soa& S, int m, double dt) {
+#pragma omp simd
+  for (int u = 0; u < m; ++u) {
+    const double dist = std::sqrt(S.r2[u]);
+    const double inv = 1.0 / dist;
+    const double nx = S.dx[u] * inv, ny = S.dy[u] * inv, nz = S.dz[u] * inv;
+    const double delta = S.sr[u] - dist;
+    // vrel = (v_i - v_j) - (r_i w_i + r_j w_j) x n
+    const double vx = S.dvx[u] - (S.wsy[u] * nz - S.wsz[u] * ny);
+    const double vy = S.dvy[u] - (S.wsz[u] * nx - S.wsx[u] * nz);
+    const double vz = S.dvz[u] - (S.wsx[u] * ny - S.wsy[u] * nx);
+    const double sd = std::sqrt(delta);
+    S.dx[u] = nx; S.dy[u] = ny; S.dz[u] = nz;     // now: the unit normal
+    S.dvx[u] = vx; S.dvy[u] = vy; S.dvz[u] = vz;  // now: vrel
+    S.delta[u] = delta;
+    S.r2[u] = sd;                                 // now: delta^(1/2)
+    S.sr[u] = std::sqrt(sd);                      // now: delta^(1/4)
+  }
+#pragma omp simd
+  for (int u = 0; u < m; ++u) {
+    const double nx = S.dx[u], ny = S.dy[u], nz = S.dz[u];
+    const double vx = S.dvx[u], vy = S.dvy[u], vz = S.dvz[u];
+    const double delta = S.delta[u], sd = S.r2[u], qd = S.sr[u];
+    const double vn = vx * nx + vy * ny + vz * nz;
+    // Eq. 8
+    const double fne = S.kn[u] * delta * sd;
+    S.un[u] = 0.4 * fne * delta;
+    double fnd = -S.cn[u] * qd * vn;
+    double fn = fne + fnd;
+    if constexpr (Clip) {
+      const bool neg = fn < 0.0;
+      fnd = neg ? -fne : fnd;
+      fn = neg ? 0.0 : fn;
+    }
+    S.wdn[u] = -0.5 * (S.fnd[u] + fnd) * vn * dt;
+    S.fnd[u] = fnd;
+    S.fn[u] = fn;
+    S.vn[u] = vn;
+    S.fx[u] = fn * nx; S.fy[u] = fn * ny; S.fz[u] = fn * nz;
+    if constexpr (Tangential) {
+      const double vtx = vx - vn * nx, vty = vy - vn * ny, vtz = vz - vn * nz;
+      // Spring rotated into the current tangent plane, magnitude kept (Eq. 12).
+      double sx = S.sx[u], sy = S.sy[u], sz = S.sz[u];
+      const double s2 = sx * sx + sy * sy + sz * sz;
+      const double sn = sx * nx + sy * ny + sz * nz;
+      double rx = sx - sn * nx, ry = sy - sn * ny, rz = sz - sn * nz;
+      const double s2n = rx * rx + ry * ry + rz * rz;
+      const double facv = std::sqrt(s2 / s2n);  // every lane, then selected
+      const double fac = s2n > 0.0 ? facv : 1.0;
+      rx *= fac; ry *= fac; rz *= fac;
+      const bool rot = s2 > 0.0;
+      sx = rot ? rx : sx; sy = rot ? ry : sy; sz = rot ? rz : sz;
+      S.sx[u] = sx + vtx * dt; S.sy[u] = sy + vty * dt; S.sz[u] = sz + vtz * dt;
+      S.dvx[u] = vtx; S.dvy[u] = vty; S.dvz[u] = vtz;  // now: vt
+    }
+  }
+  if constexpr (Tangential) {
+#pragma omp simd
+    for (int u = 0; u < m; ++u) {
+      const double nx = S.dx[u], ny = S.dy[u], nz = S.dz[u];
+      const double vtx = S.dvx[u], vty = S.dvy[u], vtz = S.dvz[u];
+      const double fn = S.fn[u];
+      double sx = S.sx[u], sy = S.sy[u], sz = S.sz[u];
+      const double st = S.kt[u] * S.r2[u];
+      const double gt = S.ct[u] * S.sr[u];
+      double tsx = -st * sx, tsy = -st * sy, tsz = -st * sz;
+      double tdx = -gt * vtx, tdy = -gt * vty, tdz = -gt * vtz;
+      double ftx = tsx + tdx, fty = tsy + tdy, ftz = tsz + tdz;
+      const double fmax = S.mus[u] * std::fabs(fn);
+      const double ft2 = ftx * ftx + fty * fty + ftz * ftz;
+      // Coulomb limit: force at mu_s |F_n|, spring truncated to it, no damping part.
+      const bool slide = ft2 > fmax * fmax;
+      const double scv = fmax / std::sqrt(ft2);
+      const double sc = slide ? scv : 1.0;
+      ftx *= sc; fty *= sc; ftz *= sc;
+      const double ist = -1.0 / st;
+      sx = slide ? ftx * ist : sx; sy = slide ? fty * ist : sy; sz = slide ? ftz * ist : sz;
+      tsx = slide ? ftx : tsx; tsy = slide ? fty : tsy; tsz = slide ? ftz : tsz;
+      tdx = slide ? 0.0 : tdx; tdy = slide ? 0.0 : tdy; tdz = slide ? 0.0 : tdz;
+      const double ut = 0.5 * st * (sx * sx + sy * sy + sz * sz);
+      S.wdt[u] = -0.5 * ((S.tdx[u] + tdx) * vtx + (S.tdy[u] + tdy) * vty + (S.tdz[u] + tdz) * vtz) * dt;
+      S.wsl[u] = -0.5 * ((S.tsx[u] + tsx) * vtx + (S.tsy[u] + tsy) * vty + (S.tsz[u] + tsz) * vtz) * dt -
+                 (ut - S.ut[u]);
+      S.sx[u] = sx; S.sy[u] = sy; S.sz[u] = sz;
+      S.tdx[u] = tdx; S.tdy[u] = tdy; S.tdz[u] = tdz;
+      S.tsx[u] = tsx; S.tsy[u] = tsy; S.tsz[u] = tsz;
+      S.ut[u] = ut;
+      S.fx[u] += ftx; S.fy[u] += fty; S.fz[u] += ftz;
+      // n x ft (torques: tau_a = -R_a n x ft, tau_b = -R_b n x ft)
+      S.cx[u] = ny * ftz - nz * fty;
+      S.cy[u] = nz * ftx - nx * ftz;
+      S.cz[u] = nx * fty - ny * ftx;
+    }
+  }
+}
+
+// Compiled for AVX-512, AVX2 and generic x86-64, chosen at run time (the lanes are
+// independent and -ffp-contract=off forbids fused multiply-adds: every clone computes the
+// same bits as the generic code, only more contacts at once).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define MILLSIM_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#else
+#define MILLSIM_CLONES
+#endif
+MILLSIM_CLONES void contact_step_tc(Soa& S, int m, double dt) { contact_step<true, true>(S, m, dt); }
+MILLSIM_CLONES void contact_step_t(Soa& S, int m, double dt) { contact_step<true, false>(S, m, dt); }
+MILLSIM_CLONES void contact_step_c(Soa& S, int m, double dt) { contact_step<false, true>(S, m, dt); }
+MILLSIM_CLONES void contact_step_n(Soa& S, int m, double dt) { contact_step<false, false>(S, m, dt); }
+#undef MILLSIM_CLONES
+
 }  // namespace
 
 void append_event_row(std::vector<double>& rows, const ContactEvent& e) {
@@ -853,24 +983,11 @@ void Simulation::pair_forces(int tid, double t) {
   HistPool& P = pool_[tid];
   const double dt = dt_;
   const int r0 = row_split_[tid], r1 = row_split_[tid + 1];
-  constexpr int kChunk = 64, kBatch = 2 * kChunk;
+  constexpr int kChunk = 64;
   // Candidates of the batch (list entry, row, squared distance), in list order.
   std::int32_t ck[kBatch], ci[kBatch];
   double cr2[kBatch];
   int nc = 0;
-  // Touching candidates: inputs, then results in place (stage 2).
-  struct alignas(64) Soa {
-    double dx[kBatch], dy[kBatch], dz[kBatch], r2[kBatch], sr[kBatch];
-    double dvx[kBatch], dvy[kBatch], dvz[kBatch], wsx[kBatch], wsy[kBatch], wsz[kBatch];
-    double kn[kBatch], cn[kBatch], kt[kBatch], ct[kBatch], mus[kBatch];
-    double sx[kBatch], sy[kBatch], sz[kBatch];        // spring (in: previous, out: new)
-    double tdx[kBatch], tdy[kBatch], tdz[kBatch];     // tangential damping force (prev / new)
-    double tsx[kBatch], tsy[kBatch], tsz[kBatch];     // tangential spring force (prev / new)
-    double fnd[kBatch], ut[kBatch];                   // normal damping force, spring energy (prev / new)
-    double fx[kBatch], fy[kBatch], fz[kBatch];        // force on a
-    double cx[kBatch], cy[kBatch], cz[kBatch];        // n x ft
-    double fn[kBatch], un[kBatch], wdn[kBatch], wdt[kBatch], wsl[kBatch], delta[kBatch], vn[kBatch];
-  };
   Soa S;
   std::int32_t first[kBatch];
   // The open row (its sums go to the buffers when the next row with candidates begins, or at
@@ -930,102 +1047,11 @@ void Simulation::pair_forces(int tid, double t) {
       if constexpr (F::tangential) { S.kt[m] = p.kt; S.ct[m] = p.ct; S.mus[m] = p.mu_s; }
       ++m;
     }
-    // (2b) The contact step of eval_contact, same operations in the same order, branch-free,
-    // in three short loops: each chains square roots and divisions, and a short loop body lets
-    // the core keep many contacts in flight (one long body was bound by that chain's latency).
-#pragma omp simd
-    for (int u = 0; u < m; ++u) {
-      const double dist = std::sqrt(S.r2[u]);
-      const double inv = 1.0 / dist;
-      const double nx = S.dx[u] * inv, ny = S.dy[u] * inv, nz = S.dz[u] * inv;
-      const double delta = S.sr[u] - dist;
-      // vrel = (v_i - v_j) - (r_i w_i + r_j w_j) x n
-      const double vx = S.dvx[u] - (S.wsy[u] * nz - S.wsz[u] * ny);
-      const double vy = S.dvy[u] - (S.wsz[u] * nx - S.wsx[u] * nz);
-      const double vz = S.dvz[u] - (S.wsx[u] * ny - S.wsy[u] * nx);
-      const double sd = std::sqrt(delta);
-      S.dx[u] = nx; S.dy[u] = ny; S.dz[u] = nz;     // now: the unit normal
-      S.dvx[u] = vx; S.dvy[u] = vy; S.dvz[u] = vz;  // now: vrel
-      S.delta[u] = delta;
-      S.r2[u] = sd;                                 // now: delta^(1/2)
-      S.sr[u] = std::sqrt(sd);                      // now: delta^(1/4)
-    }
-#pragma omp simd
-    for (int u = 0; u < m; ++u) {
-      const double nx = S.dx[u], ny = S.dy[u], nz = S.dz[u];
-      const double vx = S.dvx[u], vy = S.dvy[u], vz = S.dvz[u];
-      const double delta = S.delta[u], sd = S.r2[u], qd = S.sr[u];
-      const double vn = vx * nx + vy * ny + vz * nz;
-      // Eq. 8
-      const double fne = S.kn[u] * delta * sd;
-      S.un[u] = 0.4 * fne * delta;
-      double fnd = -S.cn[u] * qd * vn;
-      double fn = fne + fnd;
-      if constexpr (F::clip) {
-        const bool neg = fn < 0.0;
-        fnd = neg ? -fne : fnd;
-        fn = neg ? 0.0 : fn;
-      }
-      S.wdn[u] = -0.5 * (S.fnd[u] + fnd) * vn * dt;
-      S.fnd[u] = fnd;
-      S.fn[u] = fn;
-      S.vn[u] = vn;
-      S.fx[u] = fn * nx; S.fy[u] = fn * ny; S.fz[u] = fn * nz;
-      if constexpr (F::tangential) {
-        const double vtx = vx - vn * nx, vty = vy - vn * ny, vtz = vz - vn * nz;
-        // Spring rotated into the current tangent plane, magnitude kept (Eq. 12).
-        double sx = S.sx[u], sy = S.sy[u], sz = S.sz[u];
-        const double s2 = sx * sx + sy * sy + sz * sz;
-        const double sn = sx * nx + sy * ny + sz * nz;
-        double rx = sx - sn * nx, ry = sy - sn * ny, rz = sz - sn * nz;
-        const double s2n = rx * rx + ry * ry + rz * rz;
-        const double facv = std::sqrt(s2 / s2n);  // every lane, then selected
-        const double fac = s2n > 0.0 ? facv : 1.0;
-        rx *= fac; ry *= fac; rz *= fac;
-        const bool rot = s2 > 0.0;
-        sx = rot ? rx : sx; sy = rot ? ry : sy; sz = rot ? rz : sz;
-        S.sx[u] = sx + vtx * dt; S.sy[u] = sy + vty * dt; S.sz[u] = sz + vtz * dt;
-        S.dvx[u] = vtx; S.dvy[u] = vty; S.dvz[u] = vtz;  // now: vt
-      }
-    }
-    if constexpr (F::tangential) {
-#pragma omp simd
-      for (int u = 0; u < m; ++u) {
-        const double nx = S.dx[u], ny = S.dy[u], nz = S.dz[u];
-        const double vtx = S.dvx[u], vty = S.dvy[u], vtz = S.dvz[u];
-        const double fn = S.fn[u];
-        double sx = S.sx[u], sy = S.sy[u], sz = S.sz[u];
-        const double st = S.kt[u] * S.r2[u];
-        const double gt = S.ct[u] * S.sr[u];
-        double tsx = -st * sx, tsy = -st * sy, tsz = -st * sz;
-        double tdx = -gt * vtx, tdy = -gt * vty, tdz = -gt * vtz;
-        double ftx = tsx + tdx, fty = tsy + tdy, ftz = tsz + tdz;
-        const double fmax = S.mus[u] * std::fabs(fn);
-        const double ft2 = ftx * ftx + fty * fty + ftz * ftz;
-        // Coulomb limit: force at mu_s |F_n|, spring truncated to it, no damping part.
-        const bool slide = ft2 > fmax * fmax;
-        const double scv = fmax / std::sqrt(ft2);
-        const double sc = slide ? scv : 1.0;
-        ftx *= sc; fty *= sc; ftz *= sc;
-        const double ist = -1.0 / st;
-        sx = slide ? ftx * ist : sx; sy = slide ? fty * ist : sy; sz = slide ? ftz * ist : sz;
-        tsx = slide ? ftx : tsx; tsy = slide ? fty : tsy; tsz = slide ? ftz : tsz;
-        tdx = slide ? 0.0 : tdx; tdy = slide ? 0.0 : tdy; tdz = slide ? 0.0 : tdz;
-        const double ut = 0.5 * st * (sx * sx + sy * sy + sz * sz);
-        S.wdt[u] = -0.5 * ((S.tdx[u] + tdx) * vtx + (S.tdy[u] + tdy) * vty + (S.tdz[u] + tdz) * vtz) * dt;
-        S.wsl[u] = -0.5 * ((S.tsx[u] + tsx) * vtx + (S.tsy[u] + tsy) * vty + (S.tsz[u] + tsz) * vtz) * dt -
-                   (ut - S.ut[u]);
-        S.sx[u] = sx; S.sy[u] = sy; S.sz[u] = sz;
-        S.tdx[u] = tdx; S.tdy[u] = tdy; S.tdz[u] = tdz;
-        S.tsx[u] = tsx; S.tsy[u] = tsy; S.tsz[u] = tsz;
-        S.ut[u] = ut;
-        S.fx[u] += ftx; S.fy[u] += fty; S.fz[u] += ftz;
-        // n x ft (torques: tau_a = -R_a n x ft, tau_b = -R_b n x ft)
-        S.cx[u] = ny * ftz - nz * fty;
-        S.cy[u] = nz * ftx - nx * ftz;
-        S.cz[u] = nx * fty - ny * ftx;
-      }
-    }
+    // (2b) The contact step (see contact_step).
+    if constexpr (F::tangential && F::clip) contact_step_tc(S, m, dt);
+    else if constexpr (F::tangential) contact_step_t(S, m, dt);
+    else if constexpr (F::clip) contact_step_c(S, m, dt);
+    else contact_step_n(S, m, dt);
     // (3) Apply, in list order.
     m = 0;
     for (int u = 0; u < nc; ++u) {
