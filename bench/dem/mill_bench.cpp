@@ -1,6 +1,6 @@
 // Throughput of the DEM engine on a Kotake mill (science.md §5) from a spun-up state:
 //   dem_mill_bench CASE STEPS REPEATS [off=EFFECT ...] [skin=M[,M...]] [threads=N[,N...]]
-// CASE: 30-3 | 20-3 | 10-3 | 5-3 | 30-6 | 3-1.5. One simulation is prepared (insert, settle
+// CASE: 30-3 | 20-3 | 10-3 | 5-3 | 30-6 | 3-1.5 | 3-1.5q (3-1.5 in a quarter of the drum's length). One simulation is prepared (insert, settle
 // PREP_SETTLE s, rotate PREP_SPIN s; defaults 0.3 and 0.5) and its state exported; every
 // timed block then starts from that same state (import_state), so repeats, thread counts,
 // skins and effect settings all time the same stretch of the same bed. Order: for each
@@ -62,14 +62,19 @@ int main(int argc, char** argv) {
   const std::string name = argc > 1 ? argv[1] : "30-3";
   const long steps = argc > 2 ? std::atol(argv[2]) : 20000;
   const int repeats = argc > 3 ? std::atoi(argv[3]) : 3;
-  struct C { const char* n; double md; long mn; double fd; long fn; };
+  // length: share of the Kotake drum's length (3-1.5q: a quarter of 3-1.5, the same bed in a
+  // drum of the same radius, a quarter of the particles: cost per particle-step against N at
+  // an equal bed, issue 4).
+  struct C { const char* n; double md; long mn; double fd; long fn; double length = 1.0; };
   const C cases[] = {{"30-3", 0.030, 17, 0.003, 3290},  {"20-3", 0.020, 60, 0.003, 3290},
                      {"10-3", 0.010, 478, 0.003, 3290}, {"5-3", 0.005, 3820, 0.003, 3290},
-                     {"30-6", 0.030, 17, 0.006, 411},   {"3-1.5", 0.003, 17684, 0.0015, 26320}};
+                     {"30-6", 0.030, 17, 0.006, 411},   {"3-1.5", 0.003, 17684, 0.0015, 26320},
+                     {"3-1.5q", 0.003, 4421, 0.0015, 6580, 0.25}};
   const C* c = nullptr;
   for (const auto& x : cases) if (name == x.n) c = &x;
   if (!c) { std::fprintf(stderr, "unknown case %s\n", name.c_str()); return 2; }
-  const Scene base_scene = test::kotake_scene(c->md, c->mn, c->fd, c->fn);
+  Scene base_scene = test::kotake_scene(c->md, c->mn, c->fd, c->fn);
+  base_scene.mill.length *= c->length;
   Scene s = base_scene;
   std::string offs;
   std::vector<double> skins{0.0};  // 0: the scene's default rule
