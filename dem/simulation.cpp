@@ -943,25 +943,25 @@ void Simulation::end_unmatched(bool logging) {
 
 template <class F>
 void Simulation::pair_forces(int tid, double t) {
-  // One thread: straight into the particle arrays. Several: every thread (thread 0 too) into
-  // its own buffer, so the particle arrays' cache lines are written only by the thread that
-  // owns the particle (part A/D); thread 0 writing them for other threads' particles made
-  // their lines move between the cores every step.
+  // Forces on the particles this thread owns (part_split_) go straight into the particle
+  // arrays; those on another thread's particles into this thread's buffer (fbuf_), whose
+  // entries (foreign_) the owner adds in part D. A particle's cache lines are then written by
+  // one core only (thread 0 writing other threads' particles made their lines move between
+  // the cores every step), and no whole buffer is swept (one thread: everything direct).
   //
   // Three stages per batch of up to kBatch candidate entries, taken across rows:
   //  (1) per chunk of a row's list entries, a branch-free pass computes every distance and
   //      keeps the entries that touch or have history (as a branch, the touching test was
   //      mispredicted on a large share of the entries);
-  //  (2) the touching candidates' inputs are gathered into arrays (structure of arrays) and
-  //      the Hertz–Mindlin step (eval_contact, contact.hpp: Eqs. 8, 12, 18) is computed for
-  //      all of them in one branch-free loop the compiler vectorises: the contacts are
-  //      independent, so the chained square roots and divisions of one contact overlap with
-  //      those of the others instead of stalling the core one contact at a time;
+  //  (2) the touching candidates' inputs are gathered into arrays (Soa) and the Hertz–Mindlin
+  //      step (contact_step: eval_contact's Eqs. 8, 12, 18) is computed for all of them in
+  //      branch-free loops the compiler vectorises: the contacts are independent, so the
+  //      chained square roots and divisions of one contact overlap with those of the others;
   //  (3) the results are applied in list order: history, energies, forces, impact log,
   //      ends of contacts. Every quantity is computed with the same operations in the same
   //      order as eval_contact, and every sum is made in list order, so the results are
-  //      bit-identical to one contact at a time (checked against a brute-force loop over eval_contact:
-  //      tests/dem/test_kernel.cpp).
+  //      bit-identical to one contact at a time (and agree with a brute-force loop over
+  //      eval_contact to round-off: tests/dem/test_kernel.cpp).
   const bool direct = nthreads_ == 1;
   Vec3* const fo = frc_.data();  // own particles: straight into the arrays
   Vec3* const to = trq_.data();
