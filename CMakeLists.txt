@@ -37,6 +37,9 @@ find_package(Threads REQUIRED)
 # it lets the compiler evaluate both sides of a select, so the batched contact kernel
 # (dem/simulation.cpp, pair_forces) vectorises. It changes no value: IEEE results are the
 # same, only traps and exception flags are no longer preserved.
+# -ffp-contract=off: no fused multiply-add is formed, so the AVX-512/AVX2 clones of the contact
+# step (target_clones; only + - * / and sqrt, each correctly rounded) give the same bits as
+# the generic x86-64 code.
 function(millsim_target_defaults tgt)
   target_compile_options(${tgt} PRIVATE ${MILLSIM_WARNINGS} -fno-math-errno -fno-trapping-math -ffp-contract=off)
   target_include_directories(${tgt} PUBLIC ${PROJECT_SOURCE_DIR})
