@@ -990,6 +990,7 @@ void Simulation::pair_forces(int tid, double t) {
   int nc = 0;
   Soa S;
   std::int32_t first[kBatch];
+  const PairParams* pm[kBatch];  // the touching contacts' pair parameters (looked up once, in the gather)
   // The open row (its sums go to the buffers when the next row with candidates begins, or at
   // the end: rows without candidates add nothing).
   int cur = -1;
@@ -1022,6 +1023,7 @@ void Simulation::pair_forces(int tid, double t) {
       S.sr[m] = sr;
       S.dvx[m] = dv.x; S.dvy[m] = dv.y; S.dvz[m] = dv.z;
       S.wsx[m] = ws.x; S.wsy[m] = ws.y; S.wsz[m] = ws.z;
+      pm[m] = &p;
       S.kn[m] = p.kn; S.cn[m] = p.cn;
       const std::int32_t q = hx[k];
       const bool fresh = q < 0 || P.h[q].touching == 0;
@@ -1110,9 +1112,8 @@ void Simulation::pair_forces(int tid, double t) {
       if constexpr (F::log) {
         LogHist* lh = &P.l[q];
         if (first[m]) {
-          const PairParams& p = pp_[static_cast<std::size_t>(sp[i]) * ns_ + sp[j]];
           *lh = LogHist{};
-          lh->e_coll = 0.5 * p.m_R * S.vn[m] * S.vn[m];  // Eqs. 16-17
+          lh->e_coll = 0.5 * pm[m]->m_R * S.vn[m] * S.vn[m];  // Eqs. 16-17
           lh->t_start = t;
         }
         lh->ed_n += S.wdn[m];
@@ -1129,7 +1130,7 @@ void Simulation::pair_forces(int tid, double t) {
         (oj ? to : tf)[j] -= rj * c;
       }
       if constexpr (F::rolling) {
-        const double mr = pp_[static_cast<std::size_t>(sp[i]) * ns_ + sp[j]].mu_r * std::fabs(S.fn[m]);
+        const double mr = pm[m]->mu_r * std::fabs(S.fn[m]);
         rolli += mr * ri;
         (oj ? ro : rf)[j] += mr * rj;
       }
