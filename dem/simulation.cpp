@@ -46,15 +46,6 @@ PairParams make_params(const Material& ma, const Material& mb, double ra, double
   return p;
 }
 
-template <class T>
-void permute(std::vector<T>& v, const std::vector<std::int32_t>& order, std::size_t stride,
-             std::vector<T>& tmp) {
-  tmp.resize(v.size());
-  for (std::size_t k = 0; k < order.size(); ++k)
-    for (std::size_t s = 0; s < stride; ++s) tmp[k * stride + s] = v[order[k] * stride + s];
-  v.swap(tmp);
-}
-
 constexpr int kBatch = 128;  // contacts per batch of the pair loop (its arrays stay in L1: 256 was 30 % slower)
 // The touching contacts of a batch of the pair loop: inputs, then results in place.
 struct alignas(64) Soa {
@@ -610,107 +601,152 @@ bool Simulation::rebuild_prepare() {
     ++cell_start_[c + 1];
   }
   for (int c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
-  // 3. Re-sort particles by cell (stable: deterministic).
+  // 3. Re-sort particles by cell (stable: deterministic): the order here, the permutation of
+  // the arrays by the whole team (rebuild_permute).
   order_.resize(N);
   {
     std::vector<std::int32_t>& fill = carried_start_;  // scratch
     fill.assign(cell_start_.begin(), cell_start_.end() - 1);
     for (std::size_t i = 0; i < N; ++i) order_[fill[cell_of_[i]]++] = static_cast<std::int32_t>(i);
   }
-  {
-    permute(pos_, order_, 1, scratch_v_);
-    permute(vel_, order_, 1, scratch_v_);
-    permute(omg_, order_, 1, scratch_v_);
-    permute(frc_, order_, 1, scratch_v_);
-    permute(trq_, order_, 1, scratch_v_);
-    permute(spc_, order_, 1, scratch_i_);
-    permute(id_, order_, 1, scratch_i_);
-    permute(cell_of_, order_, 1, scratch_i_);
-    gather_species_constants();  // cheaper than five permutes
-    if (nslots_ > 0) {
-      // Wall history: only the touching slots (mask bits) carry data; the others need only
-      // touching = 0 (eval_contact starts a new contact from scratch).
-      const std::size_t ns = static_cast<std::size_t>(nslots_);
-      scratch_h_.resize(N * ns);
-      scratch_l_.resize(logging ? N * ns : 0);
-      scratch_m_.resize(N);
-      for (std::size_t k = 0; k < N; ++k) {
-        const std::size_t src = static_cast<std::size_t>(order_[k]);
-        const std::uint32_t mask = wmask_[src];
-        scratch_m_[k] = mask;
-        for (std::size_t q = 0; q < ns; ++q) {
-          if (mask & (1u << q)) {
-            scratch_h_[k * ns + q] = whist_[src * ns + q];
-            if (logging) scratch_l_[k * ns + q] = wlog_[src * ns + q];
-          } else {
-            scratch_h_[k * ns + q].touching = 0;
-          }
-        }
-      }
-      whist_.swap(scratch_h_);
-      wmask_.swap(scratch_m_);
-      if (logging) wlog_.swap(scratch_l_);
-    }
+  for (auto* v : {&pos_s_, &vel_s_, &omg_s_, &frc_s_, &trq_s_}) v->resize(N);
+  for (auto* v : {&spc_s_, &id_s_, &cell_s_}) v->resize(N);
+  if (nslots_ > 0) {
+    scratch_h_.resize(N * static_cast<std::size_t>(nslots_));
+    scratch_l_.resize(logging ? N * static_cast<std::size_t>(nslots_) : 0);
+    scratch_m_.resize(N);
   }
   row_.resize(N + 1);
   if (tnbr_.size() != static_cast<std::size_t>(nthreads_)) tnbr_.resize(nthreads_);
   tbase_.resize(nthreads_);
-  // The grid and the large particles, for the list build of every thread.
+  // The grid and the large particles (indices in the new order), for the list build of every
+  // thread.
   grid_ = Grid{h, rsplit, rsmall, nx, ny, nz};
   large_.clear();
-  for (std::size_t i = 0; i < N; ++i)
-    if (rad_[i] > rsplit) large_.push_back(static_cast<std::int32_t>(i));
+  for (std::size_t k = 0; k < N; ++k)
+    if (rad_[order_[k]] > rsplit) large_.push_back(static_cast<std::int32_t>(k));
   return false;
+}
+
+void Simulation::rebuild_permute(int k0, int k1) {
+  // 3 (cont.). New slots [k0, k1) of every particle array from their old slots order_[k]
+  // into the second buffers (swapped in afterwards); the species constants straight from the
+  // species tables (same expressions as add_particle; nothing reads them during the permute).
+  // Run by every thread on its own range, so each thread writes (and finds in its cache) the
+  // particles it is about to own: the partition follows the list order closely.
+  const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
+  const std::size_t ns = static_cast<std::size_t>(nslots_);
+  for (int k = k0; k < k1; ++k) {
+    const std::size_t src = static_cast<std::size_t>(order_[k]);
+    pos_s_[k] = pos_[src];
+    vel_s_[k] = vel_[src];
+    omg_s_[k] = omg_[src];
+    frc_s_[k] = frc_[src];
+    trq_s_[k] = trq_[src];
+    const int sp = spc_[src];
+    spc_s_[k] = sp;
+    id_s_[k] = id_[src];
+    cell_s_[k] = cell_of_[src];
+    rad_[k] = scene_.species[sp].radius;
+    mass_[k] = spmass_[sp];
+    inertia_[k] = spinertia_[sp];
+    invm_[k] = 1.0 / spmass_[sp];
+    invi_[k] = 1.0 / spinertia_[sp];
+    if (ns > 0) {
+      // Wall history: only the touching slots (mask bits) carry data; the others need only
+      // touching = 0 (eval_contact starts a new contact from scratch).
+      const std::uint32_t mask = wmask_[src];
+      scratch_m_[k] = mask;
+      for (std::size_t q = 0; q < ns; ++q) {
+        if (mask & (1u << q)) {
+          scratch_h_[k * ns + q] = whist_[src * ns + q];
+          if (logging) scratch_l_[k * ns + q] = wlog_[src * ns + q];
+        } else {
+          scratch_h_[k * ns + q].touching = 0;
+        }
+      }
+    }
+  }
+}
+
+void Simulation::swap_permuted() {
+  const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
+  pos_.swap(pos_s_);
+  vel_.swap(vel_s_);
+  omg_.swap(omg_s_);
+  frc_.swap(frc_s_);
+  trq_.swap(trq_s_);
+  spc_.swap(spc_s_);
+  id_.swap(id_s_);
+  cell_of_.swap(cell_s_);
+  if (nslots_ > 0) {
+    whist_.swap(scratch_h_);
+    wmask_.swap(scratch_m_);
+    if (logging) wlog_.swap(scratch_l_);
+  }
 }
 
 void Simulation::build_rows(int i0, int i1, std::vector<std::int32_t>& out) {
   // 4. Half list of rows [i0, i1); row_[i] = offset in out (made global by the caller).
   // Small-small pairs: own cell (j > i) + 13 forward cells (all j > i). Pairs with a large
   // particle: in the large particle's row, from a wider cell range; large-large pairs by
-  // brute force.
+  // brute force. The particles are sorted by cell, x fastest, so the cells x-1 .. x+1 of one
+  // (y, z) are one run of particle indices: the 13 forward cells are 5 runs (own cell's j > i
+  // with x+1; the three x-neighbours of (y+1, z), (y-1, z+1), (y, z+1), (y+1, z+1)), taken in
+  // the order of the cells, and each run is tested in a branch-free loop (as a branch, the
+  // distance test was mispredicted on a large share of the candidates).
   const Grid& g = grid_;
   const int nx = g.nx, ny = g.ny, nz = g.nz;
   const double h = g.h, rsplit = g.rsplit, rsmall = g.rsmall;
-  auto is_large = [&](std::size_t i) { return rad_[i] > rsplit; };
-  static const int fwd[13][3] = {{1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0},  {-1, -1, 1},
-                                 {0, -1, 1}, {1, -1, 1}, {-1, 0, 1}, {0, 0, 1},  {1, 0, 1},
-                                 {-1, 1, 1}, {0, 1, 1},  {1, 1, 1}};
-  out.clear();
   const double sk = skin_;
-  for (std::size_t i = static_cast<std::size_t>(i0); i < static_cast<std::size_t>(i1); ++i) {
-    row_[i] = static_cast<std::int32_t>(out.size());
-    const Vec3 xi = pos_[i];
-    const double ri = rad_[i];
+  const Vec3* __restrict px = pos_.data();
+  const double* __restrict pr = rad_.data();
+  const std::int32_t* cs = cell_start_.data();
+  std::size_t n = 0;  // entries written to out
+  // Row i's candidates j in [j0, j1): kept when the spheres with the skin overlap and (small
+  // only) j is not large.
+  auto run = [&](const Vec3& xi, double ri, int j0, int j1, bool small_only) {
+    if (j1 <= j0) return;
+    if (out.size() < n + static_cast<std::size_t>(j1 - j0))
+      out.resize(std::max(2 * out.size(), n + static_cast<std::size_t>(j1 - j0) + 4096));
+    std::int32_t* __restrict o = out.data();
+    for (int j = j0; j < j1; ++j) {
+      const Vec3 d = xi - px[j];
+      const double s = ri + pr[j] + sk;
+      const bool keep = (dot(d, d) < s * s) & (!small_only | !(pr[j] > rsplit));
+      o[n] = j;
+      n += static_cast<std::size_t>(keep);
+    }
+  };
+  for (int i = i0; i < i1; ++i) {
+    row_[i] = static_cast<std::int32_t>(n);
+    const Vec3 xi = px[i];
+    const double ri = pr[i];
     const int c = cell_of_[i];
     const int cx = c % nx, cy = (c / nx) % ny, cz = c / (nx * ny);
-    auto test = [&](std::size_t j) {
-      const Vec3 d = xi - pos_[j];
-      const double s = ri + rad_[j] + sk;
-      if (dot(d, d) < s * s) out.push_back(static_cast<std::int32_t>(j));
-    };
-    if (!is_large(i)) {
-      for (int j = static_cast<int>(i) + 1; j < cell_start_[c + 1]; ++j)
-        if (!is_large(j)) test(j);
-      for (const auto& o : fwd) {
-        const int x = cx + o[0], y = cy + o[1], z = cz + o[2];
-        if (x < 0 || x >= nx || y < 0 || y >= ny || z < 0 || z >= nz) continue;
-        const int cc = (z * ny + y) * nx + x;
-        for (int j = cell_start_[cc]; j < cell_start_[cc + 1]; ++j)
-          if (!is_large(j)) test(j);
+    const int xlo = std::max(0, cx - 1), xhi = std::min(nx - 1, cx + 1);
+    if (!(ri > rsplit)) {
+      run(xi, ri, i + 1, cs[c + 1 + (cx + 1 < nx ? 1 : 0)], true);
+      static const int dyz[4][2] = {{1, 0}, {-1, 1}, {0, 1}, {1, 1}};
+      for (const auto& o : dyz) {
+        const int y = cy + o[0], z = cz + o[1];
+        if (y < 0 || y >= ny || z >= nz) continue;
+        const int base = (z * ny + y) * nx;
+        run(xi, ri, cs[base + xlo], cs[base + xhi + 1], true);
       }
     } else {
       const int reach = static_cast<int>(std::ceil((ri + rsmall + sk) / h));
+      const int rxlo = std::max(0, cx - reach), rxhi = std::min(nx - 1, cx + reach);
       for (int z = std::max(0, cz - reach); z <= std::min(nz - 1, cz + reach); ++z)
-        for (int y = std::max(0, cy - reach); y <= std::min(ny - 1, cy + reach); ++y)
-          for (int x = std::max(0, cx - reach); x <= std::min(nx - 1, cx + reach); ++x) {
-            const int cc = (z * ny + y) * nx + x;
-            for (int j = cell_start_[cc]; j < cell_start_[cc + 1]; ++j)
-              if (!is_large(j)) test(j);
-          }
+        for (int y = std::max(0, cy - reach); y <= std::min(ny - 1, cy + reach); ++y) {
+          const int base = (z * ny + y) * nx;
+          run(xi, ri, cs[base + rxlo], cs[base + rxhi + 1], true);
+        }
       for (const int j : large_)
-        if (static_cast<std::size_t>(j) > i) test(j);
+        if (j > i) run(xi, ri, j, j + 1, false);
     }
   }
+  out.resize(n);
 }
 
 void Simulation::rebuild() {
@@ -733,8 +769,14 @@ void Simulation::rebuild_team(int tid) {
   // (implicit barrier)
   if (rb_done_) return;
   const std::size_t N = pos_.size();
-  // 4. The list, rows [N t / T, N (t+1) / T) by thread t, into its own buffer.
+  // Every parallel stage takes rows / slots [N t / T, N (t+1) / T) (close to the partition
+  // that comes out of 6).
   const int i0 = static_cast<int>(N * tid / T), i1 = static_cast<int>(N * (tid + 1) / T);
+  rebuild_permute(i0, i1);
+#pragma omp barrier
+#pragma omp single
+  swap_permuted();
+  // 4. The list, rows [i0, i1) by thread t, into its own buffer.
   build_rows(i0, i1, tnbr_[tid]);
 #pragma omp barrier
 #pragma omp single
@@ -782,18 +824,26 @@ void Simulation::rebuild_team(int tid) {
       }
     }
   }
+  // 6. The thread partition (rebuild_partition, in parts).
+#pragma omp barrier
+#pragma omp single
+  partition_particles();
+  if (T > 1) partition_row_costs(i0, i1);
 #pragma omp barrier
 #pragma omp single
   {
-    rebuild_partition();
-    hidx_.assign(nbr_.size(), -1);
+    partition_rows();
+    hidx_.resize(nbr_.size());
   }
+  if (T > 1) build_foreign_of(tid);
   // 7. Carry the history of the matched contacts into the pools of the new partition, in
-  // list order (slot q of thread t's pool: its q-th touching entry). Thread t fills its own.
-  if (!carried_.empty()) {
+  // list order (slot q of thread t's pool: its q-th touching entry). Thread t fills its own
+  // (and marks its other entries not touching).
+  {
     HistPool& P = pool_[tid];
     for (int i = row_split_[tid]; i < row_split_[tid + 1]; ++i)
       for (int k = row_[i]; k < row_[i + 1]; ++k) {
+        hidx_[k] = -1;
         if (cidx_[k] < 0) continue;
         Carried& c = carried_[cidx_[k]];
         ContactHist hh = c.h;
@@ -818,60 +868,86 @@ void Simulation::rebuild_team(int tid) {
     if (logging) P.l.reserve(want);
     P.free.reserve(want);
   }
+  // Reference positions of the displacement test, for this thread's particles.
+  std::copy(pos_.begin() + part_split_[tid], pos_.begin() + part_split_[tid + 1], xref_.begin() + part_split_[tid]);
 #pragma omp barrier
 #pragma omp single
   {
     if (!carried_.empty()) end_unmatched(logging);
-    xref_ = pos_;
     list_valid_ = true;
   }
 }
 
-void Simulation::rebuild_partition() {
-  // 6. Thread partitions, balanced by an estimate of the work. Particles (walls, integration)
-  // by count and touching wall contacts; rows (pair loop) by list entries, touching contacts,
-  // and entries whose neighbour j another thread owns (it moved j in this step's part A, so
-  // reading j's cache lines is a transfer between the cores: with the half list these sit
-  // at the upper edge of each thread's rows, and measured on 30-3 they made thread 0's pair
-  // loop ~1.5x as long as thread 1's at an equal estimate without this term). The particle
-  // split is made first; a row's owner for the remote test is the owner of its particle.
-  // Deterministic: it depends on the state only, not on timings.
+// 6. Thread partitions, balanced by an estimate of the work. Particles (walls, integration)
+// by count and touching wall contacts; rows (pair loop) by list entries, touching contacts,
+// and entries whose neighbour j another thread owns (it moved j in this step's part A, so
+// reading j's cache lines is a transfer between the cores: with the half list these sit
+// at the upper edge of each thread's rows, and measured on 30-3 they made thread 0's pair
+// loop ~1.5x as long as thread 1's at an equal estimate without this term). The particle
+// split is made first; a row's owner for the remote test is the owner of its particle.
+// Deterministic: it depends on the state only, not on timings. In three parts for the team
+// (rebuild_team): the particle split (one thread), the row costs (every thread, its range),
+// the row split and buffers (one thread); rebuild_partition runs all three on one thread.
+namespace {
+constexpr double kEntryCost = 1, kContactCost = 20, kRowCost = 4, kRemoteCost = 30, kParticleCost = 4,
+                 kWallCost = 20;
+// out[t] = first index of part t (t = 1 .. T-1) for the prefix sums of cost(i), i < N.
+template <class Cost>
+void split_by_cost(std::vector<int>& out, int T, std::size_t N, Cost cost) {
+  double total = 0;
+  for (std::size_t i = 0; i < N; ++i) total += cost(i);
+  double done = 0;
+  int tt = 1;
+  for (std::size_t i = 0; i < N && tt < T; ++i) {
+    done += cost(i);
+    while (tt < T && done >= total * tt / T) out[tt++] = static_cast<int>(i + 1);
+  }
+}
+}  // namespace
+
+void Simulation::partition_particles() {
   const std::size_t N = pos_.size();
-  constexpr double kEntryCost = 1, kContactCost = 20, kRowCost = 4, kRemoteCost = 30, kParticleCost = 4,
-                   kWallCost = 20;
   row_split_.assign(nthreads_ + 1, static_cast<int>(N));
   part_split_.assign(nthreads_ + 1, static_cast<int>(N));
   row_split_[0] = part_split_[0] = 0;
   if (nthreads_ > 1) {
-    auto split = [&](std::vector<int>& out, auto cost) {
-      double total = 0;
-      for (std::size_t i = 0; i < N; ++i) total += cost(i);
-      double done = 0;
-      int tt = 1;
-      for (std::size_t i = 0; i < N && tt < nthreads_; ++i) {
-        done += cost(i);
-        while (tt < nthreads_ && done >= total * tt / nthreads_) out[tt++] = static_cast<int>(i + 1);
-      }
-    };
-    split(part_split_, [&](std::size_t i) {
+    split_by_cost(part_split_, nthreads_, N, [&](std::size_t i) {
       return kParticleCost + kWallCost * std::popcount(nslots_ > 0 ? wmask_[i] : 0u);
     });
-    split(row_split_, [&](std::size_t i) {
-      const auto o = std::upper_bound(part_split_.begin() + 1, part_split_.end(), static_cast<int>(i));
-      const int hi = *o, lo = *(o - 1);  // the particle range of i's owner
-      double c = kRowCost + kEntryCost * (row_[i + 1] - row_[i]);
-      for (int k = row_[i]; k < row_[i + 1]; ++k) {
-        c += cidx_[k] >= 0 ? kContactCost : 0.0;
-        c += (nbr_[k] < lo || nbr_[k] >= hi) ? kRemoteCost : 0.0;
-      }
-      return c;
-    });
+    row_cost_.resize(N);
   }
+}
+
+void Simulation::partition_row_costs(int i0, int i1) {
+  for (int i = i0; i < i1; ++i) {
+    const auto o = std::upper_bound(part_split_.begin() + 1, part_split_.end(), i);
+    const int hi = *o, lo = *(o - 1);  // the particle range of i's owner
+    double c = kRowCost + kEntryCost * (row_[i + 1] - row_[i]);
+    for (int k = row_[i]; k < row_[i + 1]; ++k) {
+      c += cidx_[k] >= 0 ? kContactCost : 0.0;
+      c += (nbr_[k] < lo || nbr_[k] >= hi) ? kRemoteCost : 0.0;
+    }
+    row_cost_[i] = c;
+  }
+}
+
+void Simulation::partition_rows() {
+  const std::size_t N = pos_.size();
+  if (nthreads_ > 1) split_by_cost(row_split_, nthreads_, N, [&](std::size_t i) { return row_cost_[i]; });
   for (int q = 0; q < nthreads_ && nthreads_ > 1; ++q) {
     fbuf_[q].resize(N);
     tbuf_[q].resize(N);
     rbuf_[q].resize(N);
   }
+  foreign_.resize(nthreads_);
+  fsplit_.resize(nthreads_);
+  fseen_.resize(nthreads_);
+}
+
+void Simulation::rebuild_partition() {
+  partition_particles();
+  if (nthreads_ > 1) partition_row_costs(0, static_cast<int>(pos_.size()));
+  partition_rows();
   build_foreign();
 }
 
@@ -879,32 +955,36 @@ void Simulation::build_foreign() {
   const int T = nthreads_;
   foreign_.resize(T);
   fsplit_.resize(T);
+  fseen_.resize(T);
+  for (int t = 0; t < T; ++t) build_foreign_of(t);
+}
+
+void Simulation::build_foreign_of(int t) {
+  const int T = nthreads_;
   const std::size_t N = pos_.size();
+  auto& out = foreign_[t];
+  auto& fs = fsplit_[t];
+  out.clear();
   if (T < 2 || row_split_.size() != static_cast<std::size_t>(T) + 1 ||
       part_split_.size() != static_cast<std::size_t>(T) + 1 || row_.size() != N + 1 ||
       static_cast<std::size_t>(row_split_[T]) != N) {  // no valid list: the next step rebuilds
-    for (int t = 0; t < T; ++t) { foreign_[t].clear(); fsplit_[t].assign(T + 1, 0); }
+    fs.assign(T + 1, 0);
     return;
   }
-  std::vector<std::uint8_t>& seen = fseen_;
-  for (int t = 0; t < T; ++t) {
-    const int p0 = part_split_[t], p1 = part_split_[t + 1];
-    auto& out = foreign_[t];
-    out.clear();
-    seen.assign(N, 0);
-    auto add = [&](int j) {
-      if ((j < p0 || j >= p1) && !seen[j]) { seen[j] = 1; out.push_back(j); }
-    };
-    for (int i = row_split_[t]; i < row_split_[t + 1]; ++i) {
-      add(i);
-      for (int k = row_[i]; k < row_[i + 1]; ++k) add(nbr_[k]);
-    }
-    std::sort(out.begin(), out.end());
-    auto& fs = fsplit_[t];
-    fs.assign(T + 1, 0);
-    for (int u = 0; u <= T; ++u)
-      fs[u] = static_cast<int>(std::lower_bound(out.begin(), out.end(), part_split_[u]) - out.begin());
+  std::vector<std::uint8_t>& seen = fseen_[t];
+  const int p0 = part_split_[t], p1 = part_split_[t + 1];
+  seen.assign(N, 0);
+  auto add = [&](int j) {
+    if ((j < p0 || j >= p1) && !seen[j]) { seen[j] = 1; out.push_back(j); }
+  };
+  for (int i = row_split_[t]; i < row_split_[t + 1]; ++i) {
+    add(i);
+    for (int k = row_[i]; k < row_[i + 1]; ++k) add(nbr_[k]);
   }
+  std::sort(out.begin(), out.end());
+  fs.assign(T + 1, 0);
+  for (int u = 0; u <= T; ++u)
+    fs[u] = static_cast<int>(std::lower_bound(out.begin(), out.end(), part_split_[u]) - out.begin());
 }
 
 void Simulation::end_unmatched(bool logging) {

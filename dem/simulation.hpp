@@ -194,9 +194,14 @@ class Simulation {
                                       EnergyAcc& acc, double& excursion);
   void rebuild();                 // outside a parallel region
   void rebuild_team(int tid);     // by every thread of the caller's parallel region
-  bool rebuild_prepare();         // one thread: carry, grid, re-sort; true if nothing is left to do
+  bool rebuild_prepare();         // one thread: carry, grid, sort order; true if nothing is left to do
+  void rebuild_permute(int k0, int k1);  // every thread: its slots of the re-sorted arrays
+  void swap_permuted();           // one thread, after the permute
   void build_rows(int i0, int i1, std::vector<std::int32_t>& out);
-  void rebuild_partition();
+  void rebuild_partition();       // one thread: the three parts below and build_foreign
+  void partition_particles();     // one thread
+  void partition_row_costs(int i0, int i1);  // every thread: rows [i0, i1)
+  void partition_rows();          // one thread
   void end_unmatched(bool logging);
   // rad_, mass_, inertia_, invm_, invi_ from spc_ and the species tables (same expressions as
   // add_particle).
@@ -278,8 +283,10 @@ class Simulation {
   // The owner adds and clears only those entries (part D): no sweep over all N particles.
   std::vector<std::vector<std::int32_t>> foreign_;
   std::vector<std::vector<int>> fsplit_;
-  void build_foreign();
-  std::vector<std::uint8_t> fseen_;  // scratch of build_foreign
+  void build_foreign();           // every thread's entries (one thread)
+  void build_foreign_of(int t);   // thread t's entries
+  std::vector<std::vector<std::uint8_t>> fseen_;  // scratch of build_foreign_of, per thread
+  std::vector<double> row_cost_;  // scratch of the row partition
   std::vector<std::vector<Vec3>> fbuf_, tbuf_;
   std::vector<std::vector<double>> rbuf_;
   std::vector<EnergyAcc> acc_;
@@ -296,8 +303,10 @@ class Simulation {
   std::vector<std::int32_t> cell_of_, cell_start_, order_, carried_start_;
   struct Carried { std::int32_t id_a, id_b; ContactHist h; LogHist l; };
   std::vector<Carried> carried_;
-  std::vector<Vec3> scratch_v_;
   std::vector<std::int32_t> scratch_i_;
+  // Second buffers of the re-sort (rebuild_permute writes them, swap_permuted swaps them in).
+  std::vector<Vec3> pos_s_, vel_s_, omg_s_, frc_s_, trq_s_;
+  std::vector<std::int32_t> spc_s_, id_s_, cell_s_;
   std::vector<std::int32_t> cidx_, carried_slot_;
   std::vector<std::uint32_t> scratch_m_;
   struct Grid { double h = 0, rsplit = 0, rsmall = 0; int nx = 0, ny = 0, nz = 0; };
