@@ -83,6 +83,15 @@ std::vector<std::string> effect_list(const Effects& e);
 
 enum class Attraction { Allow, Clip };  // science.md §4: allow the attractive end, or clip at 0
 
+// How the work of a step is shared between threads (docs/performance.md, "Balance"):
+//  Work      by an estimate from the state (list entries, contacts, wall contacts): a run
+//            repeated with the same thread count gives the same bits;
+//  Measured  the same estimate weighted by each thread's measured speed since the last
+//            rebuild: follows cores that run at different speeds (VMs, frequency scaling),
+//            but the split, hence the summation order of the forces, then depends on timings:
+//            repeated runs agree to round-off and in their statistics, not bit for bit.
+enum class Balance { Work, Measured };
+
 struct Procedure {
   double settle_max_time = 3.0;     // s, longest settling before rotation
   double settle_speed = 0.005;      // m/s, mean particle speed taken as "at rest"
@@ -109,6 +118,7 @@ struct Scene {
   double dt_rayleigh_fraction = 0.2;  // used when dt == 0
   double dt_limit_fraction = 0.3;     // refuse dt > dt_limit_fraction * T_R (docs/accuracy.md: 0.4 biases k on 30-3)
   double skin = 0.0;                  // m, Verlet skin; 0: 0.5 * smallest diameter
+  Balance balance = Balance::Work;    // thread partition (2+ threads)
   std::uint64_t seed = 1;
   Procedure procedure;
   bool log_all_contacts = false;      // impact scenes: log media contacts too

@@ -10,6 +10,7 @@
 #include <numbers>
 #include <random>
 #include <sstream>
+#include <stdexcept>
 #include <utility>
 
 namespace millsim::dem {
@@ -257,6 +258,9 @@ Simulation::Simulation(const Scene& scene, int threads) : scene_(scene) {
 void Simulation::set_threads(int threads) {
   nthreads_ = threads > 0 ? threads : omp_get_max_threads();
   if (nthreads_ < 1) nthreads_ = 1;
+  fixed_shares_ = false;  // shares were per thread of the old count
+  share_p_.clear();
+  share_r_.clear();
   fbuf_.resize(nthreads_);
   tbuf_.resize(nthreads_);
   rbuf_.resize(nthreads_);
@@ -891,19 +895,97 @@ void Simulation::rebuild_team(int tid) {
 namespace {
 constexpr double kEntryCost = 1, kContactCost = 20, kRowCost = 4, kRemoteCost = 30, kParticleCost = 4,
                  kWallCost = 20;
-// out[t] = first index of part t (t = 1 .. T-1) for the prefix sums of cost(i), i < N.
+// out[t] = first index of part t (t = 1 .. T-1) for the prefix sums of cost(i), i < N: equal
+// parts, or (share, Balance::Measured) part t a share[t] of the total. given[t]: the cost of
+// part t.
 template <class Cost>
-void split_by_cost(std::vector<int>& out, int T, std::size_t N, Cost cost) {
+void split_by_cost(std::vector<int>& out, int T, std::size_t N, Cost cost, const std::vector<double>* share,
+                   std::vector<double>& given) {
   double total = 0;
   for (std::size_t i = 0; i < N; ++i) total += cost(i);
-  double done = 0;
+  double done = 0, at = 0;
   int tt = 1;
+  given.assign(T, 0.0);
+  auto bound = [&](int q) {
+    if (!share) return total * q / T;
+    double f = 0;
+    for (int u = 0; u < q; ++u) f += (*share)[u];
+    return total * f;
+  };
+  double next = bound(1);
   for (std::size_t i = 0; i < N && tt < T; ++i) {
     done += cost(i);
-    while (tt < T && done >= total * tt / T) out[tt++] = static_cast<int>(i + 1);
+    while (tt < T && done >= next) {
+      out[tt] = static_cast<int>(i + 1);
+      given[tt - 1] = done - at;
+      at = done;
+      next = bound(++tt);
+    }
   }
+  given[tt - 1] = total - at;  // the last part that is not empty
 }
 }  // namespace
+
+void Simulation::set_fixed_shares(const std::vector<double>& shares) {
+  double sum = 0;
+  for (const double x : shares) sum += x;
+  if (shares.size() != static_cast<std::size_t>(nthreads_) || !(std::fabs(sum - 1.0) < 1e-9) ||
+      std::any_of(shares.begin(), shares.end(), [](double x) { return !(x > 0); }))
+    throw std::invalid_argument("Simulation::set_fixed_shares: one positive share per thread, summing to 1");
+  share_p_ = share_r_ = shares;
+  fixed_shares_ = true;
+  list_valid_ = false;  // the next step rebuilds with them
+}
+
+void Simulation::update_shares() {
+  // Balance::Measured: thread t ran its given particle work (walls, integration, its foreign
+  // entries) and row work (pair loop) in the times measured since the last partition; its
+  // speed is work / time, and the next partition gives it a share of the work proportional to
+  // its speed, averaged with the previous share (a rebuild interval's timing is noisy) and
+  // kept within [0.25, 1.75] / T (a thread that was descheduled once does not lose its work).
+  const int T = nthreads_;
+  if (share_p_.size() != static_cast<std::size_t>(T)) {
+    share_p_.assign(T, 1.0 / T);
+    share_r_.assign(T, 1.0 / T);
+    given_p_.clear();
+    given_r_.clear();
+  }
+  const std::size_t TT = static_cast<std::size_t>(T);
+  std::vector<double> bp(T, 0.0), br(T, 0.0);  // busy times so far
+  for (int t = 0; t < T && phase_.size() == TT; ++t) {
+    bp[t] = phase_[t].walls + phase_[t].integrate + phase_[t].reduce;
+    br[t] = phase_[t].pairs;
+  }
+  const bool have = given_p_.size() == TT && given_r_.size() == TT && busy_p_at_.size() == TT && busy_r_at_.size() == TT;
+  if (have) {
+    std::vector<double> vp(T), vr(T);
+    bool ok = true;
+    double sp = 0, sr = 0;
+    for (int t = 0; t < T; ++t) {
+      const double tp = bp[t] - busy_p_at_[t], tr = br[t] - busy_r_at_[t];
+      ok &= tp > 1e-5 && tr > 1e-5 && given_p_[t] > 0 && given_r_[t] > 0;
+      if (!ok) break;
+      vp[t] = given_p_[t] / tp;
+      vr[t] = given_r_[t] / tr;
+      sp += vp[t];
+      sr += vr[t];
+    }
+    if (ok) {
+      auto blend = [&](std::vector<double>& share, const std::vector<double>& v, double sum) {
+        double tot = 0;
+        for (int t = 0; t < T; ++t) {
+          share[t] = std::clamp(0.5 * share[t] + 0.5 * v[t] / sum, 0.25 / T, 1.75 / T);
+          tot += share[t];
+        }
+        for (int t = 0; t < T; ++t) share[t] /= tot;
+      };
+      blend(share_p_, vp, sp);
+      blend(share_r_, vr, sr);
+    }
+  }
+  busy_p_at_ = bp;
+  busy_r_at_ = br;
+}
 
 void Simulation::partition_particles() {
   const std::size_t N = pos_.size();
@@ -911,9 +993,11 @@ void Simulation::partition_particles() {
   part_split_.assign(nthreads_ + 1, static_cast<int>(N));
   row_split_[0] = part_split_[0] = 0;
   if (nthreads_ > 1) {
+    const bool shared = fixed_shares_ || scene_.balance == Balance::Measured;
+    if (!fixed_shares_ && shared) update_shares();
     split_by_cost(part_split_, nthreads_, N, [&](std::size_t i) {
       return kParticleCost + kWallCost * std::popcount(nslots_ > 0 ? wmask_[i] : 0u);
-    });
+    }, shared ? &share_p_ : nullptr, given_p_);
     row_cost_.resize(N);
   }
 }
@@ -933,7 +1017,9 @@ void Simulation::partition_row_costs(int i0, int i1) {
 
 void Simulation::partition_rows() {
   const std::size_t N = pos_.size();
-  if (nthreads_ > 1) split_by_cost(row_split_, nthreads_, N, [&](std::size_t i) { return row_cost_[i]; });
+  if (nthreads_ > 1)
+    split_by_cost(row_split_, nthreads_, N, [&](std::size_t i) { return row_cost_[i]; },
+                  fixed_shares_ || scene_.balance == Balance::Measured ? &share_r_ : nullptr, given_r_);
   for (int q = 0; q < nthreads_ && nthreads_ > 1; ++q) {
     fbuf_[q].resize(N);
     tbuf_[q].resize(N);

@@ -139,6 +139,9 @@ class Simulation {
   // Phase times of each thread since construction (or reset_phase_times).
   const std::vector<PhaseTimes>& phase_times() const { return phase_; }
   void reset_phase_times() { phase_.assign(nthreads_, PhaseTimes{}); }
+  // Fixed shares of the work per thread (sum 1, one per thread) for every later partition, in
+  // place of equal ones or measured ones: tests and experiments with skewed partitions.
+  void set_fixed_shares(const std::vector<double>& shares);
   // Thread partitions of the current list: thread t owns rows [row_split[t], row_split[t+1])
   // of the pair loop and particles [particle_split[t], particle_split[t+1]) (walls, integration).
   const std::vector<int>& row_split() const { return row_split_; }
@@ -287,6 +290,11 @@ class Simulation {
   void build_foreign_of(int t);   // thread t's entries
   std::vector<std::vector<std::uint8_t>> fseen_;  // scratch of build_foreign_of, per thread
   std::vector<double> row_cost_;  // scratch of the row partition
+  // Balance::Measured: each thread's target share of the particle and row work (sum 1), the
+  // estimated work it was given at the last partition, and its busy times then.
+  std::vector<double> share_p_, share_r_, given_p_, given_r_, busy_p_at_, busy_r_at_;
+  bool fixed_shares_ = false;  // set_fixed_shares
+  void update_shares();
   std::vector<std::vector<Vec3>> fbuf_, tbuf_;
   std::vector<std::vector<double>> rbuf_;
   std::vector<EnergyAcc> acc_;

@@ -15,6 +15,7 @@
 #include <map>
 #include <numbers>
 #include <random>
+#include <set>
 #include <utility>
 #include <vector>
 
@@ -51,11 +52,14 @@ struct Outcome {
   double max_dx = 0, max_dv = 0, max_dw = 0, vscale = 0, wscale = 0;
   EnergyTotals eng, ref;
   std::size_t touching_eng = 0, touching_ref = 0, contacts_seen = 0, sliding_seen = 0;
+  std::size_t partitions = 0;  // distinct row partitions seen (at the ends of 10-step chunks)
+  std::vector<int> last_split;
 };
 
 template <bool Clip>
-Outcome run_cluster(int threads, int steps) {
+Outcome run_cluster(int threads, int steps, Balance balance, const std::vector<double>& shares) {
   Scene s;
+  s.balance = balance;
   s.materials.push_back({"glass", 1e7, 0.3, 2500});
   s.materials.push_back({"alumina", 2e7, 0.25, 4000});
   const Interaction in{0.7, 0.5, 0.02};
@@ -70,6 +74,7 @@ Outcome run_cluster(int threads, int steps) {
   s.attraction = Clip ? Attraction::Clip : Attraction::Allow;
   s.dt = 2e-6;
   Simulation sim(s, threads);
+  if (!shares.empty()) sim.set_fixed_shares(shares);
   const Vec3 lo{-0.009, -0.009, -0.009}, hi{0.009, 0.009, 0.009};
   sim.insert_in_box(1, 12, lo, hi, 7);
   sim.insert_in_box(0, 200, lo, hi, 11);
@@ -180,7 +185,14 @@ Outcome run_cluster(int threads, int steps) {
       d_rolling += roll[i] * dot(wh[i], w[i]) * dt;
     }
   }
-  sim.step(steps);
+  // In chunks, noting the thread partitions the engine used.
+  std::set<std::vector<int>> splits;
+  for (int done = 0; done < steps; done += 10) {
+    sim.step(std::min(10, steps - done));
+    splits.insert(sim.row_split());
+  }
+  out.partitions = splits.size();
+  out.last_split = sim.row_split();
   for (int id = 0; id < N; ++id) {
     const std::size_t k = sim.index_of(id);
     out.max_dx = std::max(out.max_dx, norm(sim.positions()[k] - x[id]));
@@ -200,14 +212,23 @@ Outcome run_cluster(int threads, int steps) {
 }
 
 template <bool Clip>
-void check(int threads) {
-  const Outcome o = run_cluster<Clip>(threads, 1500);
-  SCOPED_TRACE(::testing::Message() << "threads " << threads << ", clip " << Clip);
+void check(int threads, Balance balance = Balance::Work, const std::vector<double>& shares = {}) {
+  const Outcome o = run_cluster<Clip>(threads, 1500, balance, shares);
+  SCOPED_TRACE(::testing::Message() << "threads " << threads << ", clip " << Clip << ", measured balance "
+                                    << (balance == Balance::Measured) << ", fixed shares " << shares.size());
   // The cluster must exercise the kernel: contacts starting, ending and sliding.
   EXPECT_GT(o.contacts_seen, 300u);
   EXPECT_GT(o.sliding_seen, 100u);
   EXPECT_GT(o.touching_ref, 10u);
-  std::printf("contacts %zu, sliding steps %zu, touching at the end %zu; |dx| %.2e m, |dv| %.2e (of %.2e), |dw| %.2e (of %.2e); energies %.3e %.3e %.3e %.3e J\n", o.contacts_seen, o.sliding_seen, o.touching_ref, o.max_dx, o.max_dv, o.vscale, o.max_dw, o.wscale, o.ref.d_normal, o.ref.d_tangential, o.ref.d_sliding, o.ref.d_rolling);
+  std::printf("partitions %zu, contacts %zu, sliding steps %zu, touching at the end %zu; |dx| %.2e m, |dv| %.2e (of %.2e), |dw| %.2e (of %.2e); energies %.3e %.3e %.3e %.3e J\n", o.partitions, o.contacts_seen, o.sliding_seen, o.touching_ref, o.max_dx, o.max_dv, o.vscale, o.max_dw, o.wscale, o.ref.d_normal, o.ref.d_tangential, o.ref.d_sliding, o.ref.d_rolling);
+  std::printf("  last row partition:");
+  for (const int b : o.last_split) std::printf(" %d", b);
+  std::printf("\n");
+  // Fixed shares: the first thread's rows follow its share (within the granularity of rows).
+  if (!shares.empty()) {
+    const double n = o.last_split.back();
+    EXPECT_LT(std::fabs(o.last_split[1] / n - shares[0]), 0.15) << "first thread's rows " << o.last_split[1];
+  }
   EXPECT_EQ(o.touching_eng, o.touching_ref);
   EXPECT_LT(o.max_dx, 1e-12);
   EXPECT_LT(o.max_dv, 1e-9 * o.vscale);
@@ -232,4 +253,16 @@ TEST(Kernel, PairLoopEqualsBruteForceScalarKernel) {
 TEST(Kernel, PairLoopEqualsBruteForceScalarKernelClipped) {
   check<true>(1);
   check<true>(3);
+}
+
+// Balance::Measured moves the thread partition at every rebuild with the measured thread
+// speeds (timing-dependent, so each run here takes other splits), and fixed skewed shares give
+// partitions far from the equal split (a thread with a fifth of the work, or a tenth): the
+// pair loop, its own/foreign force writes and the history carried across the partitions must
+// still give the brute-force answer.
+TEST(Kernel, PairLoopEqualsBruteForceWithMeasuredOrSkewedBalance) {
+  check<false>(2, Balance::Measured);
+  check<true>(3, Balance::Measured);
+  check<false>(2, Balance::Work, {0.2, 0.8});
+  check<true>(3, Balance::Work, {0.6, 0.1, 0.3});
 }
