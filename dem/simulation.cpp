@@ -1470,6 +1470,11 @@ void Simulation::run_steps(std::int64_t n) {
   {
     const int tid = omp_get_thread_num();
     PhaseTimes& pt = phase_[tid];
+    // The step's barriers (rebuild_team keeps OpenMP's); one thread: none.
+    int sense = bar_.sense();
+    auto barrier = [&] {
+      if (nthreads_ > 1) bar_.wait(nthreads_, sense);
+    };
     double clk = omp_get_wtime();
     // Adds the time since the last mark to a phase.
     auto mark = [&](double& phase) {
@@ -1581,14 +1586,14 @@ void Simulation::run_steps(std::int64_t n) {
         trq_[i] = Vec3{};
         roll_[i] = 0.0;
       }
-#pragma omp barrier
+    barrier();
       mark(pt.wait);
       pair_forces<F>(tid, t);
       mark(pt.pairs);
-#pragma omp barrier
+    barrier();
       mark(pt.wait);
       part_d(false, t, drum_speed(t), phi);
-#pragma omp barrier
+    barrier();
       mark(pt.wait);
     }
     for (std::int64_t s = 0; s < n; ++s) {
@@ -1619,7 +1624,7 @@ void Simulation::run_steps(std::int64_t n) {
       phi += drum_speed(t + hdt) * dt;
       t = t0 + static_cast<double>(s + 1) * dt;
       mark(pt.integrate);
-#pragma omp barrier
+    barrier();
       mark(pt.wait);
       double m = 0;
       for (int q = 0; q < nthreads_; ++q) m = std::max(m, tdisp_[q].v);
@@ -1630,12 +1635,12 @@ void Simulation::run_steps(std::int64_t n) {
         p0 = part_split_[tid];
         p1 = part_split_[tid + 1];
         mark(pt.rebuild);
-#pragma omp barrier
+    barrier();
         mark(pt.wait);
       }
       pair_forces<F>(tid, t);
       mark(pt.pairs);
-#pragma omp barrier
+    barrier();
       mark(pt.wait);
       part_d(true, t, drum_speed(t), phi);
     }

@@ -14,6 +14,7 @@
 #include <numbers>
 #include <vector>
 
+#include "dem/barrier.hpp"
 #include "dem/contact.hpp"
 #include "dem/scene.hpp"
 #include "dem/spectrum.hpp"
@@ -324,6 +325,7 @@ class Simulation {
   std::vector<IdxBuf> tnbr_;           // per thread: its rows of the list being built
   std::vector<std::int32_t> tbase_;    // per thread: offset of its rows in nbr_
   bool rb_done_ = false;
+  SpinBarrier bar_;  // the step region's barriers
   std::vector<ContactHist> scratch_h_;
   std::vector<LogHist> scratch_l_;
 
