@@ -1,3 +1,7 @@
 add_executable(dem_mill_bench mill_bench.cpp)
 millsim_target_defaults(dem_mill_bench)
 target_link_libraries(dem_mill_bench PRIVATE millsim_dem millsim_io)
+
+add_executable(dem_barrier_bench barrier_bench.cpp)
+millsim_target_defaults(dem_barrier_bench)
+target_link_libraries(dem_barrier_bench PRIVATE millsim_dem)
