@@ -10,6 +10,9 @@
 #include <numbers>
 #include <random>
 #include <sstream>
+#include <string>
+#include <cctype>
+#include <cstdlib>
 #include <stdexcept>
 #include <utility>
 
@@ -192,6 +195,14 @@ Simulation::Simulation(const Scene& scene, int threads) : scene_(scene) {
   skin_ = scene_.skin_distance();
   nthreads_ = threads > 0 ? threads : omp_get_max_threads();
   if (nthreads_ < 1) nthreads_ = 1;
+  {
+    // OMP_WAIT_POLICY=passive (cores shared with other jobs): the step's barriers are
+    // OpenMP's, which sleep; otherwise the spinning SpinBarrier.
+    const char* w = std::getenv("OMP_WAIT_POLICY");
+    std::string v = w ? w : "";
+    for (auto& ch : v) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    passive_wait_ = v == "passive";
+  }
   ns_ = static_cast<int>(scene_.species.size());
   spmass_.resize(ns_);
   spinertia_.resize(ns_);
@@ -1470,10 +1481,16 @@ void Simulation::run_steps(std::int64_t n) {
   {
     const int tid = omp_get_thread_num();
     PhaseTimes& pt = phase_[tid];
-    // The step's barriers (rebuild_team keeps OpenMP's); one thread: none.
+    // The step's barriers (rebuild_team keeps OpenMP's); one thread: none. SpinBarrier, or
+    // OpenMP's with OMP_WAIT_POLICY=passive (the same choice for every thread).
     int sense = bar_.sense();
     auto barrier = [&] {
-      if (nthreads_ > 1) bar_.wait(nthreads_, sense);
+      if (nthreads_ < 2) return;
+      if (passive_wait_) {
+#pragma omp barrier
+      } else {
+        bar_.wait(nthreads_, sense);
+      }
     };
     double clk = omp_get_wtime();
     // Adds the time since the last mark to a phase.

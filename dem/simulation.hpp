@@ -326,6 +326,7 @@ class Simulation {
   std::vector<std::int32_t> tbase_;    // per thread: offset of its rows in nbr_
   bool rb_done_ = false;
   SpinBarrier bar_;  // the step region's barriers
+  bool passive_wait_ = false;  // OMP_WAIT_POLICY=passive: OpenMP's barrier instead
   std::vector<ContactHist> scratch_h_;
   std::vector<LogHist> scratch_l_;
 
