@@ -111,6 +111,8 @@ TEST(DemCase, BadScenesNameTheKey) {
   EXPECT_TRUE(has(e, "key 'dem.species[1].count'") && has(e, "cannot fit")) << e;
   e = error_of(drum, {"dem.procedure.sample_tim=1"});
   EXPECT_TRUE(has(e, "sample_tim")) << e;
+  e = error_of(drum, {"dem.balance=\"fast\""});
+  EXPECT_TRUE(has(e, "key 'dem.balance'") && has(e, "'work'") && has(e, "'measured'")) << e;
 }
 
 // The real program: exit code 1, the key in stderr, no output file left behind.
