@@ -1534,21 +1534,27 @@ void Simulation::run_steps(std::int64_t n) {
           const auto& m = scene_.mill;
           const double R = m.radius, hl = 0.5 * m.length;
           const double Rl = scene_.effects.lifters ? R - m.lifters.height : R;
+          // The tests in a vectorised loop (flags), then a scalar pass compacts the flagged.
           constexpr int kChunk = 256;
           int cand[kChunk];
+          std::int32_t flag[kChunk];
           for (int ib = p0; ib < p1; ib += kChunk) {
-            const int ie = std::min(p1, ib + kChunk);
-            int nc = 0;
-            const double* __restrict px = &pos_.data()->x;  // Vec3 = 3 doubles (vec3.hpp)
-            const double* __restrict rr = rad_.data();
-            const std::uint32_t* __restrict wm = wmask_.data();
-            for (int i = ib; i < ie; ++i) {
-              const double x = px[3 * i], y = px[3 * i + 1], z = px[3 * i + 2];
-              const double r = rr[i];
+            const int m_ = std::min(p1 - ib, kChunk);
+            const double* __restrict px = &pos_.data()[ib].x;  // Vec3 = 3 doubles (vec3.hpp)
+            const double* __restrict rr = rad_.data() + ib;
+            const std::uint32_t* __restrict wm = wmask_.data() + ib;
+#pragma omp simd
+            for (int u = 0; u < m_; ++u) {
+              const double x = px[3 * u], y = px[3 * u + 1], z = px[3 * u + 2];
+              const double r = rr[u];
               const double rxy2 = x * x + y * y;
-              cand[nc] = i;
-              nc += static_cast<int>((wm[i] != 0) | (rxy2 > (R - r) * (R - r)) |
-                                     (rxy2 > (Rl - r) * (Rl - r)) | (z - r < -hl) | (z + r > hl));
+              flag[u] = static_cast<std::int32_t>((wm[u] != 0) | (rxy2 > (R - r) * (R - r)) |
+                                                  (rxy2 > (Rl - r) * (Rl - r)) | (z - r < -hl) | (z + r > hl));
+            }
+            int nc = 0;
+            for (int u = 0; u < m_; ++u) {
+              cand[nc] = ib + u;
+              nc += flag[u];
             }
             for (int u = 0; u < nc; ++u) wall_forces<F>(cand[u], tid, tt, om, ph, acc, exc);
           }
