@@ -217,7 +217,7 @@ Simulation::Simulation(const Scene& scene, int threads) : scene_(scene) {
   for (std::size_t c = 0; c < fc.size(); ++c) feed_class_[fc[c]] = static_cast<int>(c);
   n_classes_ = static_cast<int>(fc.size());
   compliance_ = scene_.feed_feed_charge == "compliance";
-  const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
+  const bool logging = logs_contacts();
 
   pp_.resize(static_cast<std::size_t>(ns_) * ns_);
   for (int a = 0; a < ns_; ++a)
@@ -317,14 +317,15 @@ void Simulation::gather_species_constants() {
   inertia_.resize(N);
   invm_.resize(N);
   invi_.resize(N);
-  for (std::size_t i = 0; i < N; ++i) {
-    const int sp = spc_[i];
-    rad_[i] = scene_.species[sp].radius;
-    mass_[i] = spmass_[sp];
-    inertia_[i] = spinertia_[sp];
-    invm_[i] = 1.0 / spmass_[sp];
-    invi_[i] = 1.0 / spinertia_[sp];
-  }
+  for (std::size_t i = 0; i < N; ++i) set_species_constants(i, spc_[i]);
+}
+
+void Simulation::set_species_constants(std::size_t i, int sp) {
+  rad_[i] = scene_.species[sp].radius;
+  mass_[i] = spmass_[sp];
+  inertia_[i] = spinertia_[sp];
+  invm_[i] = 1.0 / spmass_[sp];
+  invi_[i] = 1.0 / spinertia_[sp];
 }
 
 std::size_t Simulation::index_of(int id) const {
@@ -543,7 +544,7 @@ bool Simulation::rebuild_prepare() {
   const std::size_t N = pos_.size();
   if (t_rebuild_ < t_) t_rebuild_ = t_;
   ++rebuilds_;
-  const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
+  const bool logging = logs_contacts();
   // 1. Contacts in progress, keyed by the pair of particle ids.
   carried_.clear();
   for_each_touching([&](std::size_t i, int k, const ContactHist& h, const LogHist* l) {
@@ -649,7 +650,7 @@ void Simulation::rebuild_permute(int k0, int k1) {
   // species tables (same expressions as add_particle; nothing reads them during the permute).
   // Run by every thread on its own range, so each thread writes (and finds in its cache) the
   // particles it is about to own: the partition follows the list order closely.
-  const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
+  const bool logging = logs_contacts();
   const std::size_t ns = static_cast<std::size_t>(nslots_);
   for (int k = k0; k < k1; ++k) {
     const std::size_t src = static_cast<std::size_t>(order_[k]);
@@ -662,11 +663,7 @@ void Simulation::rebuild_permute(int k0, int k1) {
     spc_s_[k] = sp;
     id_s_[k] = id_[src];
     cell_s_[k] = cell_of_[src];
-    rad_[k] = scene_.species[sp].radius;
-    mass_[k] = spmass_[sp];
-    inertia_[k] = spinertia_[sp];
-    invm_[k] = 1.0 / spmass_[sp];
-    invi_[k] = 1.0 / spinertia_[sp];
+    set_species_constants(static_cast<std::size_t>(k), sp);
     if (ns > 0) {
       // Wall history: only the touching slots (mask bits) carry data; the others need only
       // touching = 0 (eval_contact starts a new contact from scratch).
@@ -685,7 +682,7 @@ void Simulation::rebuild_permute(int k0, int k1) {
 }
 
 void Simulation::swap_permuted() {
-  const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
+  const bool logging = logs_contacts();
   pos_.swap(pos_s_);
   vel_.swap(vel_s_);
   omg_.swap(omg_s_);
@@ -778,7 +775,7 @@ void Simulation::rebuild() {
 // number of threads that rebuilt it.
 void Simulation::rebuild_team(int tid) {
   const int T = nthreads_;
-  const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
+  const bool logging = logs_contacts();
 #pragma omp single
   rb_done_ = rebuild_prepare();
   // (implicit barrier)
@@ -839,7 +836,7 @@ void Simulation::rebuild_team(int tid) {
       }
     }
   }
-  // 6. The thread partition (rebuild_partition, in parts).
+  // 6. The thread partition, in three parts.
 #pragma omp barrier
 #pragma omp single
   partition_particles();
@@ -902,7 +899,7 @@ void Simulation::rebuild_team(int tid) {
 // split is made first; a row's owner for the remote test is the owner of its particle.
 // Deterministic: it depends on the state only, not on timings. In three parts for the team
 // (rebuild_team): the particle split (one thread), the row costs (every thread, its range),
-// the row split and buffers (one thread); rebuild_partition runs all three on one thread.
+// the row split and buffers (one thread).
 namespace {
 constexpr double kEntryCost = 1, kContactCost = 20, kRowCost = 4, kRemoteCost = 30, kParticleCost = 4,
                  kWallCost = 20;
@@ -1039,13 +1036,6 @@ void Simulation::partition_rows() {
   foreign_.resize(nthreads_);
   fsplit_.resize(nthreads_);
   fseen_.resize(nthreads_);
-}
-
-void Simulation::rebuild_partition() {
-  partition_particles();
-  if (nthreads_ > 1) partition_row_costs(0, static_cast<int>(pos_.size()));
-  partition_rows();
-  build_foreign();
 }
 
 void Simulation::build_foreign() {
@@ -1758,7 +1748,7 @@ void Simulation::begin_sampling(Spectrum* spec, double t0, double window_len, bo
 void Simulation::end_sampling() { sampling_ = false; }
 
 void Simulation::flush_open_contacts() {
-  const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
+  const bool logging = logs_contacts();
   if (!logging || !list_valid_) return;
   for_each_touching([&](std::size_t i, int k, const ContactHist&, const LogHist* lp) {
       const int j = nbr_[k];
@@ -1838,7 +1828,7 @@ void Simulation::step(std::int64_t n) {
 
 void Simulation::step_region(std::int64_t n) {
   const auto& e = scene_.effects;
-  const bool log = e.impact_log || scene_.log_all_contacts;
+  const bool log = logs_contacts();
   const int idx = (e.tangential ? 1 : 0) | (e.rolling ? 2 : 0) | (log ? 4 : 0) |
                   (scene_.attraction == Attraction::Clip ? 8 : 0);
   switch (idx) {

@@ -202,7 +202,6 @@ class Simulation {
   void rebuild_permute(int k0, int k1);  // every thread: its slots of the re-sorted arrays
   void swap_permuted();           // one thread, after the permute
   void build_rows(int i0, int i1, std::vector<std::int32_t>& out);
-  void rebuild_partition();       // one thread: the three parts below and build_foreign
   void partition_particles();     // one thread
   void partition_row_costs(int i0, int i1);  // every thread: rows [i0, i1)
   void partition_rows();          // one thread
@@ -210,6 +209,10 @@ class Simulation {
   // rad_, mass_, inertia_, invm_, invi_ from spc_ and the species tables (same expressions as
   // add_particle).
   void gather_species_constants();
+  void set_species_constants(std::size_t i, int sp);  // particle i's entries, species sp
+  // Contacts are logged (impact log, or every contact for impact scenes): the history pools
+  // and wall slots then carry a LogHist.
+  bool logs_contacts() const { return scene_.effects.impact_log || scene_.log_all_contacts; }
   // Calls f(i, k, history, log history or nullptr) for every touching list entry, in list
   // order (rows of thread 0's partition first: the same order as the pair loop's entries).
   template <class Fn>

@@ -56,7 +56,7 @@ void Simulation::export_state(SimulationState& s) const {
   s.nbr = nbr_;
   // The pools are expanded to arrays aligned with the list (the checkpoint format does not
   // depend on how the engine stores its history).
-  const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
+  const bool logging = logs_contacts();
   const std::size_t M = nbr_.size();
   s.hist.assign(M, ContactHist{});
   s.tflag.assign(M, 0);
@@ -126,7 +126,7 @@ void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
   gather_species_constants();
   row_ = s.row;
   nbr_ = s.nbr;
-  const bool logging = scene_.effects.impact_log || scene_.log_all_contacts;
+  const bool logging = logs_contacts();
   row_split_ = s.row_split;
   part_split_ = s.part_split;
   // History into the pools of the saved partition, in list order (as a rebuild fills them).
