@@ -178,6 +178,29 @@ MILLSIM_CLONES void contact_step_tc(Soa& S, int m, double dt) { contact_step<tru
 MILLSIM_CLONES void contact_step_t(Soa& S, int m, double dt) { contact_step<true, false>(S, m, dt); }
 MILLSIM_CLONES void contact_step_c(Soa& S, int m, double dt) { contact_step<false, true>(S, m, dt); }
 MILLSIM_CLONES void contact_step_n(Soa& S, int m, double dt) { contact_step<false, false>(S, m, dt); }
+// Part A of a step (run_steps): the first half kick and the drift of particles [p0, p1)
+// (velocity Verlet: v += dt/2 F/m, w += dt/2 T/I, x += dt v), their force slots zeroed for the
+// step's sums; returns the largest squared displacement since the list was built. The max is
+// exact in any order (no NaN: the state is checked finite), so the vectorised reduction gives
+// the same value as the scalar loop.
+MILLSIM_CLONES double kick_drift(int p0, int p1, double hdt, double dt, Vec3* __restrict fr,
+                                 Vec3* __restrict tr, Vec3* __restrict ve, Vec3* __restrict om,
+                                 Vec3* __restrict po, const Vec3* __restrict xr, double* __restrict rl,
+                                 const double* __restrict im, const double* __restrict ii) {
+  double maxd = 0;
+#pragma omp simd reduction(max : maxd)
+  for (int i = p0; i < p1; ++i) {
+    ve[i] += (hdt * im[i]) * fr[i];
+    om[i] += (hdt * ii[i]) * tr[i];
+    po[i] += dt * ve[i];
+    const Vec3 d = po[i] - xr[i];
+    maxd = std::max(maxd, dot(d, d));
+    fr[i] = Vec3{};
+    tr[i] = Vec3{};
+    rl[i] = 0.0;
+  }
+  return maxd;
+}
 #undef MILLSIM_CLONES
 
 }  // namespace
@@ -1611,29 +1634,8 @@ void Simulation::run_steps(std::int64_t n) {
     }
     for (std::int64_t s = 0; s < n; ++s) {
       // Part A: first half kick and drift of the thread's particles, force slots zeroed.
-      double maxd = 0;
-      {
-        Vec3* __restrict fr = frc_.data();
-        Vec3* __restrict tr = trq_.data();
-        Vec3* __restrict ve = vel_.data();
-        Vec3* __restrict om_ = omg_.data();
-        Vec3* __restrict po = pos_.data();
-        const Vec3* __restrict xr = xref_.data();
-        double* __restrict rl_ = roll_.data();
-        const double* __restrict im = invm_.data();
-        const double* __restrict ii = invi_.data();
-        for (int i = p0; i < p1; ++i) {
-          ve[i] += (hdt * im[i]) * fr[i];
-          om_[i] += (hdt * ii[i]) * tr[i];
-          po[i] += dt * ve[i];
-          const Vec3 d = po[i] - xr[i];
-          maxd = std::max(maxd, dot(d, d));
-          fr[i] = Vec3{};
-          tr[i] = Vec3{};
-          rl_[i] = 0.0;
-        }
-      }
-      tdisp_[tid].v = maxd;
+      tdisp_[tid].v = kick_drift(p0, p1, hdt, dt, frc_.data(), trq_.data(), vel_.data(), omg_.data(),
+                                 pos_.data(), xref_.data(), roll_.data(), invm_.data(), invi_.data());
       phi += drum_speed(t + hdt) * dt;
       t = t0 + static_cast<double>(s + 1) * dt;
       mark(pt.integrate);
