@@ -180,9 +180,10 @@ MILLSIM_CLONES void contact_step_c(Soa& S, int m, double dt) { contact_step<fals
 MILLSIM_CLONES void contact_step_n(Soa& S, int m, double dt) { contact_step<false, false>(S, m, dt); }
 // Part A of a step (run_steps): the first half kick and the drift of particles [p0, p1)
 // (velocity Verlet: v += dt/2 F/m, w += dt/2 T/I, x += dt v), their force slots zeroed for the
-// step's sums; returns the largest squared displacement since the list was built. The max is
-// exact in any order (no NaN: the state is checked finite), so the vectorised reduction gives
-// the same value as the scalar loop.
+// step's sums; returns the largest squared displacement since the list was built. A max is
+// exact in any order, so for a finite state the vectorised reduction gives the scalar loop's
+// value (a NaN may be dropped or kept depending on its lane; a non-finite state is stopped by
+// the step chunk's guard, find_fault, either way).
 MILLSIM_CLONES double kick_drift(int p0, int p1, double hdt, double dt, Vec3* __restrict fr,
                                  Vec3* __restrict tr, Vec3* __restrict ve, Vec3* __restrict om,
                                  Vec3* __restrict po, const Vec3* __restrict xr, double* __restrict rl,
