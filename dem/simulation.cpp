@@ -319,11 +319,13 @@ int Simulation::add_particle(int s, const Vec3& x, const Vec3& v, const Vec3& w)
   frc_.push_back({});
   trq_.push_back({});
   xref_.push_back(x);
-  rad_.push_back(scene_.species[s].radius);
-  mass_.push_back(spmass_[s]);
-  inertia_.push_back(spinertia_[s]);
-  invm_.push_back(1.0 / spmass_[s]);
-  invi_.push_back(1.0 / spinertia_[s]);
+  const std::size_t n1 = pos_.size();
+  rad_.resize(n1);
+  mass_.resize(n1);
+  inertia_.resize(n1);
+  invm_.resize(n1);
+  invi_.resize(n1);
+  set_species_constants(n1 - 1, s);
   roll_.push_back(0.0);
   spc_.push_back(s);
   id_.push_back(id);
@@ -670,8 +672,8 @@ bool Simulation::rebuild_prepare() {
 
 void Simulation::rebuild_permute(int k0, int k1) {
   // 3 (cont.). New slots [k0, k1) of every particle array from their old slots order_[k]
-  // into the second buffers (swapped in afterwards); the species constants straight from the
-  // species tables (same expressions as add_particle; nothing reads them during the permute).
+  // into the second buffers (swapped in afterwards); the species constants in place
+  // (set_species_constants; nothing reads them during the permute).
   // Run by every thread on its own range, so each thread writes (and finds in its cache) the
   // particles it is about to own: the partition follows the list order closely.
   const bool logging = logs_contacts();

@@ -206,8 +206,8 @@ class Simulation {
   void partition_row_costs(int i0, int i1);  // every thread: rows [i0, i1)
   void partition_rows();          // one thread
   void end_unmatched(bool logging);
-  // rad_, mass_, inertia_, invm_, invi_ from spc_ and the species tables (same expressions as
-  // add_particle).
+  // rad_, mass_, inertia_, invm_, invi_ from spc_ and the species tables (set_species_constants,
+  // which add_particle and the re-sort's permute also use).
   void gather_species_constants();
   void set_species_constants(std::size_t i, int sp);  // particle i's entries, species sp
   // Contacts are logged (impact log, or every contact for impact scenes): the history pools

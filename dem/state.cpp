@@ -122,7 +122,7 @@ void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
   whist_ = s.whist;
   wlog_ = s.wlog;
   wmask_ = s.wmask;
-  // Per-species constants from the scene (the same expressions as add_particle).
+  // Per-species constants from the scene (set_species_constants, as add_particle).
   gather_species_constants();
   row_ = s.row;
   nbr_ = s.nbr;
