@@ -178,30 +178,114 @@ MILLSIM_CLONES void contact_step_tc(Soa& S, int m, double dt) { contact_step<tru
 MILLSIM_CLONES void contact_step_t(Soa& S, int m, double dt) { contact_step<true, false>(S, m, dt); }
 MILLSIM_CLONES void contact_step_c(Soa& S, int m, double dt) { contact_step<false, true>(S, m, dt); }
 MILLSIM_CLONES void contact_step_n(Soa& S, int m, double dt) { contact_step<false, false>(S, m, dt); }
-// Part A of a step (run_steps): the first half kick and the drift of particles [p0, p1)
-// (velocity Verlet: v += dt/2 F/m, w += dt/2 T/I, x += dt v), their force slots zeroed for the
-// step's sums; returns the largest squared displacement since the list was built. A max is
-// exact in any order, so for a finite state the vectorised reduction gives the scalar loop's
-// value (a NaN may be dropped or kept depending on its lane; a non-finite state is stopped by
-// the step chunk's guard, find_fault, either way).
-MILLSIM_CLONES double kick_drift(int p0, int p1, double hdt, double dt, Vec3* __restrict fr,
-                                 Vec3* __restrict tr, Vec3* __restrict ve, Vec3* __restrict om,
-                                 Vec3* __restrict po, const Vec3* __restrict xr, double* __restrict rl,
-                                 const double* __restrict im, const double* __restrict ii) {
+// The particle arrays the integration loops touch (run_steps).
+struct IntegArrays {
+  Vec3 *fr, *tr, *ve, *om, *po;
+  const Vec3* xr;
+  double* rl;
+  const double *ms, *im, *ii;
+};
+
+// Part A of a step for particle i (velocity Verlet: v += dt/2 F/m, w += dt/2 T/I, x += dt v),
+// its force slots zeroed for the step's sums; returns its squared displacement since the list
+// was built.
+[[gnu::always_inline]] inline double part_a(int i, double hdt, double dt, Vec3* __restrict fr,
+                                            Vec3* __restrict tr, Vec3* __restrict ve,
+                                            Vec3* __restrict om, Vec3* __restrict po,
+                                            const Vec3* __restrict xr, double* __restrict rl,
+                                            const double* __restrict im, const double* __restrict ii) {
+  ve[i] += (hdt * im[i]) * fr[i];
+  om[i] += (hdt * ii[i]) * tr[i];
+  po[i] += dt * ve[i];
+  const Vec3 d = po[i] - xr[i];
+  fr[i] = Vec3{};
+  tr[i] = Vec3{};
+  rl[i] = 0.0;
+  return dot(d, d);
+}
+
+// Part A of a step (run_steps) for particles [p0, p1); returns the largest squared
+// displacement since the list was built. A max is exact in any order, so for a finite state
+// the vectorised reduction gives the scalar loop's value (a NaN may be dropped or kept
+// depending on its lane; a non-finite state is stopped by the step chunk's guard,
+// find_fault, either way).
+MILLSIM_CLONES double kick_drift(int p0, int p1, double hdt, double dt, IntegArrays A) {
   double maxd = 0;
 #pragma omp simd reduction(max : maxd)
-  for (int i = p0; i < p1; ++i) {
-    ve[i] += (hdt * im[i]) * fr[i];
-    om[i] += (hdt * ii[i]) * tr[i];
-    po[i] += dt * ve[i];
-    const Vec3 d = po[i] - xr[i];
-    maxd = std::max(maxd, dot(d, d));
-    fr[i] = Vec3{};
-    tr[i] = Vec3{};
-    rl[i] = 0.0;
-  }
+  for (int i = p0; i < p1; ++i)
+    maxd = std::max(maxd, part_a(i, hdt, dt, A.fr, A.tr, A.ve, A.om, A.po, A.xr, A.rl, A.im, A.ii));
   return maxd;
 }
+
+// Part D's integration (run_steps) of particles [p0, p1), after the forces are complete:
+// gravity, the rolling resistance (Eq. 15, type A: a constant torque mu_r |F_n| R summed over
+// the contacts, opposing the particle's own rotation; none without contacts or rotation) and,
+// Mode >= 1, the second half kick, with the rolling dissipation at the full-step velocity
+// (exact ledger, contact.hpp) summed into *droll; Mode 2 also does the next step's part A for
+// the same particle (nothing lies between the two: one pass over the arrays instead of two)
+// and returns the largest squared displacement. Branch-free (selects), vectorised; the
+// trajectory has the bits of the scalar loops, the rolling ledger's sum is taken in the
+// vector reduction's order (round-off of a diagnostic, not of the motion).
+template <bool Rolling, int Mode>
+[[gnu::always_inline]] inline double part_d_impl(int p0, int p1, Vec3 g, double hdt, double dt,
+                                                 IntegArrays A, double* droll_out) {
+  Vec3* __restrict fr = A.fr;
+  Vec3* __restrict tr = A.tr;
+  Vec3* __restrict ve = A.ve;
+  Vec3* __restrict om = A.om;
+  Vec3* __restrict po = A.po;
+  const Vec3* __restrict xr = A.xr;
+  double* __restrict rl_ = A.rl;
+  const double* __restrict ms = A.ms;
+  const double* __restrict im = A.im;
+  const double* __restrict ii = A.ii;
+  double maxd = 0, droll = 0;
+#pragma omp simd reduction(max : maxd) reduction(+ : droll)
+  for (int i = p0; i < p1; ++i) {
+    fr[i] += ms[i] * g;
+    // Components as scalars (a Vec3 local in a simd loop is not vectorised); the same
+    // operations as Vec3's (vec3.hpp): wh = w (1/|w|), T -= rl wh.
+    double whx = 0, why = 0, whz = 0, rl = 0;
+    if constexpr (Rolling) {
+      rl = rl_[i];
+      const double wx = om[i].x, wy = om[i].y, wz = om[i].z;
+      const double wn = std::sqrt(wx * wx + wy * wy + wz * wz);  // norm
+      const bool on = (rl > 0) & (wn > 0);
+      const double iw = 1.0 / (on ? wn : 1.0);
+      whx = on ? wx * iw : 0.0;
+      why = on ? wy * iw : 0.0;
+      whz = on ? wz * iw : 0.0;
+      const double tx = tr[i].x, ty = tr[i].y, tz = tr[i].z;
+      tr[i].x = on ? tx - rl * whx : tx;
+      tr[i].y = on ? ty - rl * why : ty;
+      tr[i].z = on ? tz - rl * whz : tz;
+    }
+    if constexpr (Mode >= 1) {
+      ve[i] += (hdt * im[i]) * fr[i];
+      om[i] += (hdt * ii[i]) * tr[i];
+      if constexpr (Rolling) {
+        const double e = rl * (whx * om[i].x + why * om[i].y + whz * om[i].z) * dt;  // rl dot(wh, w) dt
+        droll += rl > 0 ? e : 0.0;
+      }
+    }
+    if constexpr (Mode == 2) maxd = std::max(maxd, part_a(i, hdt, dt, fr, tr, ve, om, po, xr, rl_, im, ii));
+  }
+  *droll_out += droll;
+  return maxd;
+}
+// One function per (rolling, mode), each cloned (run_steps picks one per call of part D).
+#define MILLSIM_PART_D(name, rolling, mode)                                                     \
+  MILLSIM_CLONES double name(int p0, int p1, Vec3 g, double hdt, double dt, IntegArrays A,     \
+                             double* dr) {                                                     \
+    return part_d_impl<rolling, mode>(p0, p1, g, hdt, dt, A, dr);                              \
+  }
+MILLSIM_PART_D(part_d_r0, true, 0)
+MILLSIM_PART_D(part_d_r1, true, 1)
+MILLSIM_PART_D(part_d_r2, true, 2)
+MILLSIM_PART_D(part_d_n0, false, 0)
+MILLSIM_PART_D(part_d_n1, false, 1)
+MILLSIM_PART_D(part_d_n2, false, 2)
+#undef MILLSIM_PART_D
 #undef MILLSIM_CLONES
 
 }  // namespace
@@ -1520,8 +1604,13 @@ void Simulation::run_steps(std::int64_t n) {
     int p0 = part_split_[tid], p1 = part_split_[tid + 1];
     double t = t0, phi = phi0;
     // Part D: the threads' force buffers, walls, gravity, rolling resistance, and
-    // (kick) the second half kick of the thread's own particles.
-    auto part_d = [&](bool kick, double tt, double om, double ph) {
+    // (kick) the second half kick of the thread's own particles, (next) with the next step's
+    // part A fused (part_d_impl).
+    auto arrays = [&] {
+      return IntegArrays{frc_.data(), trq_.data(), vel_.data(), omg_.data(), pos_.data(),
+                         xref_.data(), roll_.data(), mass_.data(), invm_.data(), invi_.data()};
+    };
+    auto part_d = [&](bool kick, bool next, double tt, double om, double ph) {
       if (nthreads_ > 1) {
         // The other threads' contributions to this thread's particles, in thread order.
         for (int q = 0; q < nthreads_; ++q) {
@@ -1581,41 +1670,14 @@ void Simulation::run_steps(std::int64_t n) {
         texc_[tid].v = exc;
         mark(pt.walls);
       }
+      // Gravity, rolling resistance, (kick) the second half kick, (next) the next step's part A.
       double droll = 0;
-      {
-        // Local restrict pointers: the arrays do not alias (members, the compiler cannot know).
-        Vec3* __restrict fr = frc_.data();
-        Vec3* __restrict tr = trq_.data();
-        Vec3* __restrict ve = vel_.data();
-        Vec3* __restrict om_ = omg_.data();
-        const double* __restrict rl_ = roll_.data();
-        const double* __restrict ms = mass_.data();
-        const double* __restrict im = invm_.data();
-        const double* __restrict ii = invi_.data();
-        for (int i = p0; i < p1; ++i) {
-          fr[i] += ms[i] * g;
-          Vec3 wh{};
-          const double rl = F::rolling ? rl_[i] : 0.0;
-          if constexpr (F::rolling) {
-            // Eq. 15, type A: constant torque opposing the particle's own rotation, the sum
-            // of mu_r |F_n| R over its contacts (none: no torque, no norm to take).
-            if (rl > 0) {
-              const double wn = norm(om_[i]);
-              if (wn > 0) {
-                wh = om_[i] * (1.0 / wn);
-                tr[i] -= rl * wh;
-              }
-            }
-          }
-          if (kick) {
-            ve[i] += (hdt * im[i]) * fr[i];
-            om_[i] += (hdt * ii[i]) * tr[i];
-            // Rolling dissipation with the full-step velocity: exact ledger (contact.hpp).
-            if constexpr (F::rolling)
-              if (rl > 0) droll += rl * dot(wh, om_[i]) * dt;
-          }
-        }
-      }
+      const int mode = kick ? (next ? 2 : 1) : 0;
+      double (*const fn)(int, int, Vec3, double, double, IntegArrays, double*) =
+          F::rolling ? (mode == 2 ? part_d_r2 : mode == 1 ? part_d_r1 : part_d_r0)
+                     : (mode == 2 ? part_d_n2 : mode == 1 ? part_d_n1 : part_d_n0);
+      const double maxd = fn(p0, p1, g, hdt, dt, arrays(), &droll);
+      if (next) tdisp_[tid].v = maxd;
       troll_[tid].v += droll;
       mark(pt.integrate);
     };
@@ -1631,14 +1693,14 @@ void Simulation::run_steps(std::int64_t n) {
       mark(pt.pairs);
     barrier();
       mark(pt.wait);
-      part_d(false, t, drum_speed(t), phi);
+      part_d(false, false, t, drum_speed(t), phi);
     barrier();
       mark(pt.wait);
     }
+    // Part A of the first step; those of the later steps are fused into part D.
+    if (n > 0) tdisp_[tid].v = kick_drift(p0, p1, hdt, dt, arrays());
     for (std::int64_t s = 0; s < n; ++s) {
-      // Part A: first half kick and drift of the thread's particles, force slots zeroed.
-      tdisp_[tid].v = kick_drift(p0, p1, hdt, dt, frc_.data(), trq_.data(), vel_.data(), omg_.data(),
-                                 pos_.data(), xref_.data(), roll_.data(), invm_.data(), invi_.data());
+      // Part A (first half kick, drift, force slots zeroed) is done: the clock.
       phi += drum_speed(t + hdt) * dt;
       t = t0 + static_cast<double>(s + 1) * dt;
       mark(pt.integrate);
@@ -1660,7 +1722,7 @@ void Simulation::run_steps(std::int64_t n) {
       mark(pt.pairs);
     barrier();
       mark(pt.wait);
-      part_d(true, t, drum_speed(t), phi);
+      part_d(true, s + 1 < n, t, drum_speed(t), phi);
     }
 #pragma omp single nowait
     {
