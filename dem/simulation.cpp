@@ -1421,17 +1421,21 @@ void Simulation::pair_forces(int tid, double t) {
     const int k1 = row_[i + 1];
     for (int kb = row_[i]; kb < k1; kb += kChunk) {
       const int ke = std::min(k1, kb + kChunk);
-      // (1) Candidates, branch-free.
+      // (1) Candidates, branch-free. The count in a local (a register): the lambdas capture
+      // nc by reference, which kept it in memory, a store-to-load chain per entry. (A
+      // vectorised pass, flags then compaction, was slower: its gathers are emulated.)
+      int n = nc;
       for (int k = kb; k < ke; ++k) {
         const int j = nb[k];
         const Vec3 d = xi - x[j];
         const double r2 = dot(d, d);
         const double sr = ri + rad[j];
-        ck[nc] = k;
-        ci[nc] = i;
-        cr2[nc] = r2;
-        nc += static_cast<int>((r2 < sr * sr) | (hx[k] >= 0));
+        ck[n] = k;
+        ci[n] = i;
+        cr2[n] = r2;
+        n += static_cast<int>((r2 < sr * sr) | (hx[k] >= 0));
       }
+      nc = n;
       if (nc > kBatch - kChunk) process();
     }
   }
