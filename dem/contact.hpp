@@ -13,6 +13,7 @@
 // [n-1, n]). Each contact keeps the previous step's damping forces, so the damping work
 // (E_d) of a head-on impact equals ½ m* (v_in² − v_out²) up to the O(dt²) error of the
 // elastic work, and the energy ledger closes to the same order.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 
@@ -165,8 +166,8 @@ template <class F>
   if constexpr (F::log) {
     lh->ed_n += wdn;
     lh->ed_t += wdt;
-    if (fn > lh->f_peak) lh->f_peak = fn;
-    if (delta > lh->d_peak) lh->d_peak = delta;
+    lh->f_peak = std::max(lh->f_peak, fn);  // = (f_peak < fn ? fn : f_peak): no branch
+    lh->d_peak = std::max(lh->d_peak, delta);
   }
   return out;
 }

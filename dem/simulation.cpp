@@ -1270,18 +1270,22 @@ void Simulation::pair_forces(int tid, double t) {
   const PairParams* pm[kBatch];  // the touching contacts' pair parameters (looked up once, in the gather)
   // The open row (its sums go to the buffers when the next row with candidates begins, or at
   // the end: rows without candidates add nothing).
-  int cur = -1;
-  Vec3 fi{}, ti{};
-  double rolli = 0;
-  auto flush_row = [&]() {
-    if (cur < 0) return;
-    const bool o = own(cur);
-    (o ? fo : ff)[cur] += fi;
-    if constexpr (F::tangential) (o ? to : tf)[cur] += ti;
-    if constexpr (F::rolling) (o ? ro : rf)[cur] += rolli;
-    fi = Vec3{};
-    ti = Vec3{};
-    rolli = 0;
+  // process() works on a local copy (registers; a captured reference is memory, a
+  // store-to-load chain per contact) and writes it back.
+  struct RowAcc {
+    int cur = -1;
+    Vec3 fi{}, ti{};
+    double rolli = 0;
+  } row;
+  auto flush_row = [&](RowAcc& r) {
+    if (r.cur < 0) return;
+    const bool o = own(r.cur);
+    (o ? fo : ff)[r.cur] += r.fi;
+    if constexpr (F::tangential) (o ? to : tf)[r.cur] += r.ti;
+    if constexpr (F::rolling) (o ? ro : rf)[r.cur] += r.rolli;
+    r.fi = Vec3{};
+    r.ti = Vec3{};
+    r.rolli = 0;
   };
   auto process = [&]() {
     // (2a) Gather.
@@ -1333,11 +1337,12 @@ void Simulation::pair_forces(int tid, double t) {
     else contact_step_n(S, m, dt);
     // (3) Apply, in list order.
     m = 0;
+    RowAcc ra = row;
     for (int u = 0; u < nc; ++u) {
       const int k = ck[u], i = ci[u], j = nb[k];
-      if (i != cur) {
-        flush_row();
-        cur = i;
+      if (i != ra.cur) {
+        flush_row(ra);
+        ra.cur = i;
       }
       const double ri = rad[i], rj = rad[j];
       const double sr = ri + rj;
@@ -1395,24 +1400,27 @@ void Simulation::pair_forces(int tid, double t) {
         }
         lh->ed_n += S.wdn[m];
         lh->ed_t += F::tangential ? S.wdt[m] : 0.0;
-        if (S.fn[m] > lh->f_peak) lh->f_peak = S.fn[m];
-        if (S.delta[m] > lh->d_peak) lh->d_peak = S.delta[m];
+        // Peaks without a branch (it was mispredicted); std::max(a, b) = a < b ? b : a keeps
+        // the old value on a NaN, as the comparison did.
+        lh->f_peak = std::max(lh->f_peak, S.fn[m]);
+        lh->d_peak = std::max(lh->d_peak, S.delta[m]);
       }
       const bool oj = own(j);
-      fi += force;
+      ra.fi += force;
       (oj ? fo : ff)[j] -= force;
       if constexpr (F::tangential) {
         const Vec3 c{S.cx[m], S.cy[m], S.cz[m]};
-        ti -= ri * c;
+        ra.ti -= ri * c;
         (oj ? to : tf)[j] -= rj * c;
       }
       if constexpr (F::rolling) {
         const double mr = pm[m]->mu_r * std::fabs(S.fn[m]);
-        rolli += mr * ri;
+        ra.rolli += mr * ri;
         (oj ? ro : rf)[j] += mr * rj;
       }
       ++m;
     }
+    row = ra;
     nc = 0;
   };
   for (int i = r0; i < r1; ++i) {
@@ -1440,7 +1448,7 @@ void Simulation::pair_forces(int tid, double t) {
     }
   }
   process();
-  flush_row();
+  flush_row(row);
   acc_[tid] = acc;
 }
 
