@@ -69,8 +69,19 @@ struct alignas(64) Soa {
 // same operations in the same order, branch-free, in three short loops: each chains square
 // roots and divisions, and a short loop body lets the core keep many contacts in flight (one
 // long body was bound by that chain's latency).
-template <bool Tangential, bool Clip>
+// Pair (Geometry): the normal and overlap from the centre distance, vrel from the velocities.
+// Wall (!Geometry): the gather put the unit normal in dx, dy, dz, vrel in dvx, dvy, dvz and the
+// overlap in delta (wall_forces' geometry, its expressions), so only delta^(1/2), delta^(1/4).
+template <bool Tangential, bool Clip, bool Geometry = true>
 [[gnu::always_inline]] inline void contact_step(Soa& S, int m, double dt) {
+  if constexpr (!Geometry) {
+#pragma omp simd
+    for (int u = 0; u < m; ++u) {
+      const double sd = std::sqrt(S.delta[u]);
+      S.r2[u] = sd;            // delta^(1/2)
+      S.sr[u] = std::sqrt(sd);  // delta^(1/4)
+    }
+  } else {
 #pragma omp simd
   for (int u = 0; u < m; ++u) {
     const double dist = std::sqrt(S.r2[u]);
@@ -87,6 +98,7 @@ template <bool Tangential, bool Clip>
     S.delta[u] = delta;
     S.r2[u] = sd;                                 // now: delta^(1/2)
     S.sr[u] = std::sqrt(sd);                      // now: delta^(1/4)
+  }
   }
 #pragma omp simd
   for (int u = 0; u < m; ++u) {
@@ -178,6 +190,43 @@ MILLSIM_CLONES void contact_step_tc(Soa& S, int m, double dt) { contact_step<tru
 MILLSIM_CLONES void contact_step_t(Soa& S, int m, double dt) { contact_step<true, false>(S, m, dt); }
 MILLSIM_CLONES void contact_step_c(Soa& S, int m, double dt) { contact_step<false, true>(S, m, dt); }
 MILLSIM_CLONES void contact_step_n(Soa& S, int m, double dt) { contact_step<false, false>(S, m, dt); }
+// Wall contacts (normal, vrel, overlap given).
+MILLSIM_CLONES void wall_step_tc(Soa& S, int m, double dt) { contact_step<true, true, false>(S, m, dt); }
+MILLSIM_CLONES void wall_step_t(Soa& S, int m, double dt) { contact_step<true, false, false>(S, m, dt); }
+MILLSIM_CLONES void wall_step_c(Soa& S, int m, double dt) { contact_step<false, true, false>(S, m, dt); }
+MILLSIM_CLONES void wall_step_n(Soa& S, int m, double dt) { contact_step<false, false, false>(S, m, dt); }
+// The particles of [p0, p1) that may touch a wall of the mill: near the shell (R), a lifter's
+// tip circle (Rl) or an end cap (z = -hl, +hl), or touching a wall slot (wmask) — wall_forces'
+// tests, same expressions — written to cand in index order; returns their number. The tests
+// in a vectorised loop (flags), then a scalar pass compacts the flagged. Most of the bed is
+// in none: visiting every particle was a branchy pass.
+MILLSIM_CLONES int wall_candidates(int p0, int p1, const Vec3* __restrict pos,
+                                   const double* __restrict rad, const std::uint32_t* __restrict wmask,
+                                   double R, double Rl, double hl, int* __restrict cand) {
+  constexpr int kChunk = 256;
+  std::int32_t flag[kChunk];
+  int nc = 0;
+  for (int ib = p0; ib < p1; ib += kChunk) {
+    const int m = std::min(p1 - ib, kChunk);
+    const double* __restrict px = &pos[ib].x;  // Vec3 = 3 doubles (vec3.hpp)
+    const double* __restrict rr = rad + ib;
+    const std::uint32_t* __restrict wm = wmask + ib;
+#pragma omp simd
+    for (int u = 0; u < m; ++u) {
+      const double x = px[3 * u], y = px[3 * u + 1], z = px[3 * u + 2];
+      const double r = rr[u];
+      const double rxy2 = x * x + y * y;
+      flag[u] = static_cast<std::int32_t>((wm[u] != 0) | (rxy2 > (R - r) * (R - r)) |
+                                          (rxy2 > (Rl - r) * (Rl - r)) | (z - r < -hl) | (z + r > hl));
+    }
+    for (int u = 0; u < m; ++u) {
+      cand[nc] = ib + u;
+      nc += flag[u];
+    }
+  }
+  return nc;
+}
+
 // The particle arrays the integration loops touch (run_steps).
 struct IntegArrays {
   Vec3 *fr, *tr, *ve, *om, *po;
@@ -1565,6 +1614,175 @@ void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double
   if constexpr (F::rolling) roll_[i] += roll;
 }
 
+template <class F>
+void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, double om,
+                                  EnergyAcc& acc, double& excursion) {
+  // wall_forces for the shell and the two end caps, in two stages per batch of particles:
+  // (1) per particle, in slot order, the geometry of each wall it may touch (wall_forces'
+  // tests and expressions) and the gathered inputs of each touching contact; (2) the contact
+  // step of the batch (contact_step, vectorised; eval_contact's operations); (3) the results
+  // applied in the order wall_forces applies them (per particle, slot by slot: history,
+  // energies, wall work, torque, end of contacts, its force sums), so every sum is made in
+  // the same order: bit-identical to wall_forces.
+  const auto& mill = scene_.mill;
+  const double R = mill.radius, hl = 0.5 * mill.length;
+  const double dt = dt_;
+  struct Item {
+    int i, slot, m;  // particle, wall slot, index in the Soa (-1: the contact ends)
+    bool first;
+    Vec3 n, vrel, rc, vw;
+    const PairParams* p;
+  };
+  constexpr int kItems = kBatch;  // at most 3 per particle: a batch holds >= 42 particles
+  Item it[kItems];
+  Soa S;
+  int ni = 0, m = 0;
+  auto apply = [&]() {
+    if constexpr (F::tangential && F::clip) wall_step_tc(S, m, dt);
+    else if constexpr (F::tangential) wall_step_t(S, m, dt);
+    else if constexpr (F::clip) wall_step_c(S, m, dt);
+    else wall_step_n(S, m, dt);
+    int cur = -1;
+    std::uint32_t mask = 0;
+    Vec3 f{}, tq{};
+    double roll = 0;
+    auto flush = [&]() {
+      if (cur < 0) return;
+      wmask_[cur] = mask;
+      frc_[cur] += f;
+      if constexpr (F::tangential) trq_[cur] += tq;
+      if constexpr (F::rolling) roll_[cur] += roll;
+      f = Vec3{};
+      tq = Vec3{};
+      roll = 0;
+    };
+    for (int e = 0; e < ni; ++e) {
+      const Item& c = it[e];
+      if (c.i != cur) {
+        flush();
+        cur = c.i;
+        mask = wmask_[cur];
+      }
+      ContactHist& h = whist_[static_cast<std::size_t>(c.i) * nslots_ + c.slot];
+      LogHist* lh = F::log ? &wlog_[static_cast<std::size_t>(c.i) * nslots_ + c.slot] : nullptr;
+      if (c.m < 0) {  // wall_forces' contact(), delta <= 0 and touching
+        acc.w_wall += 0.5 * dot(h.f_prev, c.vw) * dt;
+        end_contact<F>(c.n, c.vrel, dt, h, lh, acc);
+        mask &= ~(1u << c.slot);
+        if constexpr (F::log) {
+          if (c.p->log_type >= 0)
+            tev_[tid].push_back({lh->t_start, t, lh->ed_n, lh->ed_t, lh->e_coll, lh->f_peak,
+                                 lh->d_peak, id_[c.i], -1 - c.slot,
+                                 static_cast<std::int16_t>(spc_[c.i]), -1,
+                                 static_cast<std::int16_t>(c.p->log_type)});
+        }
+        continue;
+      }
+      // eval_contact's history and log updates, from the batch's results.
+      const int u = c.m;
+      if (c.first) {
+        h = ContactHist{};
+        h.touching = 1;
+      }
+      h.un = S.un[u];
+      acc.d_normal += S.wdn[u];
+      h.fnd_prev = S.fnd[u];
+      const Vec3 force{S.fx[u], S.fy[u], S.fz[u]};
+      if constexpr (F::tangential) {
+        h.spring = Vec3{S.sx[u], S.sy[u], S.sz[u]};
+        acc.d_tangential += S.wdt[u];
+        acc.d_sliding += S.wsl[u];
+        h.ftd_prev = Vec3{S.tdx[u], S.tdy[u], S.tdz[u]};
+        h.fts_prev = Vec3{S.tsx[u], S.tsy[u], S.tsz[u]};
+        h.ut_prev = S.ut[u];
+      }
+      if constexpr (F::log) {
+        if (c.first) {
+          *lh = LogHist{};
+          lh->e_coll = 0.5 * c.p->m_R * S.vn[u] * S.vn[u];  // Eqs. 16-17
+          lh->t_start = t;
+        }
+        lh->ed_n += S.wdn[u];
+        lh->ed_t += F::tangential ? S.wdt[u] : 0.0;
+        lh->f_peak = std::max(lh->f_peak, S.fn[u]);
+        lh->d_peak = std::max(lh->d_peak, S.delta[u]);
+      }
+      // wall_forces' contact() after eval_contact.
+      acc.w_wall += 0.5 * dot(h.f_prev + force, c.vw) * dt;  // trapezoid, contact.hpp
+      h.f_prev = force;
+      mask |= 1u << c.slot;
+      acc.torque += cross(c.rc, force).z * dt;  // ∫ torque dt (shell and caps turn with the drum)
+      f += force;
+      const double r = rad_[c.i];
+      if constexpr (F::tangential) tq -= r * Vec3{S.cx[u], S.cy[u], S.cz[u]};  // r (n x ft)
+      if constexpr (F::rolling) roll += c.p->mu_r * std::fabs(S.fn[u]) * r;
+    }
+    flush();
+    ni = 0;
+    m = 0;
+  };
+  for (int e = 0; e < nc; ++e) {
+    if (ni + 3 > kItems) apply();
+    const int i = cand[e];
+    const Vec3 x = pos_[i], v = vel_[i], w = omg_[i];
+    const double r = rad_[i];
+    const std::uint32_t mask = wmask_[i];
+    const PairParams* p = &wp_[static_cast<std::size_t>(spc_[i]) * n_wall_types_];  // wall type 0: the mill
+    const ContactHist* wh = &whist_[static_cast<std::size_t>(i) * nslots_];
+    // One wall contact (wall_forces' contact()): an item, gathered into the Soa if touching.
+    auto contact = [&](int slot, const Vec3& n, double delta, const Vec3& rc,
+                       const Vec3& vw) __attribute__((always_inline)) {
+      const ContactHist& h = wh[slot];
+      const Vec3 vrel = v - r * cross(w, n) - vw;
+      if (delta <= 0) {
+        if (h.touching) it[ni++] = Item{i, slot, -1, false, n, vrel, rc, vw, p};
+        return;
+      }
+      const bool fresh = h.touching == 0;
+      it[ni++] = Item{i, slot, m, fresh, n, vrel, rc, vw, p};
+      S.dx[m] = n.x; S.dy[m] = n.y; S.dz[m] = n.z;
+      S.dvx[m] = vrel.x; S.dvy[m] = vrel.y; S.dvz[m] = vrel.z;
+      S.delta[m] = delta;
+      S.kn[m] = p->kn; S.cn[m] = p->cn;
+      S.fnd[m] = fresh ? 0.0 : h.fnd_prev;
+      if constexpr (F::tangential) {
+        S.kt[m] = p->kt; S.ct[m] = p->ct; S.mus[m] = p->mu_s;
+        if (fresh) {  // eval_contact: h = ContactHist{}
+          S.sx[m] = S.sy[m] = S.sz[m] = 0;
+          S.tdx[m] = S.tdy[m] = S.tdz[m] = 0;
+          S.tsx[m] = S.tsy[m] = S.tsz[m] = 0;
+          S.ut[m] = 0;
+        } else {
+          S.sx[m] = h.spring.x; S.sy[m] = h.spring.y; S.sz[m] = h.spring.z;
+          S.tdx[m] = h.ftd_prev.x; S.tdy[m] = h.ftd_prev.y; S.tdz[m] = h.ftd_prev.z;
+          S.tsx[m] = h.fts_prev.x; S.tsy[m] = h.fts_prev.y; S.tsz[m] = h.fts_prev.z;
+          S.ut[m] = h.ut_prev;
+        }
+      }
+      ++m;
+    };
+    // wall_forces' geometry: shell, then the end caps.
+    const double rxy2 = x.x * x.x + x.y * x.y;
+    if (rxy2 > (R - r) * (R - r) || (mask & (1u << kSlotShell))) {
+      const double rxy = std::sqrt(rxy2);
+      const double inv = rxy > 0 ? 1.0 / rxy : 0.0;
+      const Vec3 n{-x.x * inv, -x.y * inv, 0.0};
+      const Vec3 rc{x.x * inv * R, x.y * inv * R, x.z};
+      contact(kSlotShell, n, rxy + r - R, rc, Vec3{-om * rc.y, om * rc.x, 0.0});
+      const double exc = rxy - R;
+      if (exc > excursion) excursion = exc;
+    }
+    const Vec3 vcap{-om * x.y, om * x.x, 0.0};
+    if (x.z - r < -hl || (mask & (1u << kSlotCapLo)))
+      contact(kSlotCapLo, Vec3{0, 0, 1}, -hl - (x.z - r), Vec3{x.x, x.y, -hl}, vcap);
+    if (x.z + r > hl || (mask & (1u << kSlotCapHi)))
+      contact(kSlotCapHi, Vec3{0, 0, -1}, x.z + r - hl, Vec3{x.x, x.y, hl}, vcap);
+    const double ez = std::fabs(x.z) - hl;
+    if (ez > excursion) excursion = ez;
+  }
+  apply();
+}
+
 // One parallel region for n steps. Per step: (A) first half kick + drift of the thread's
 // particles, zeroing their force slots; barrier; rebuild if any particle moved more than
 // skin/2 (one thread); (C) pair forces of the thread's rows into its buffer; barrier;
@@ -1583,6 +1801,9 @@ void Simulation::run_steps(std::int64_t n) {
   for (int q = 0; q < nthreads_ && nthreads_ > 1; ++q) {
     if (fbuf_[q].size() != N) { fbuf_[q].assign(N, Vec3{}); tbuf_[q].assign(N, Vec3{}); rbuf_[q].assign(N, 0.0); }
   }
+  if (wcand_.size() != static_cast<std::size_t>(nthreads_)) wcand_.resize(nthreads_);
+  for (auto& c : wcand_)
+    if (c.size() != N) c.resize(N);
   const Vec3 g = scene_.effects.gravity ? scene_.gravity : Vec3{};
   const double hdt = 0.5 * dt_, dt = dt_;
   const double lim = 0.25 * skin_ * skin_;  // (skin/2)^2
@@ -1645,36 +1866,16 @@ void Simulation::run_steps(std::int64_t n) {
         EnergyAcc acc = acc_[tid];  // local copies, written back (false sharing)
         double exc = texc_[tid].v;
         if (scene_.mill.enabled && scene_.planes.empty()) {
-          // Mill only: a branch-free pass picks the particles near the shell, a lifter or an
-          // end cap, or touching a wall (the tests of wall_forces, same expressions); only
-          // those are visited. Most of the bed is in none: visiting them was a branchy pass.
+          // Mill only: only the particles wall_candidates picks are visited.
           const auto& m = scene_.mill;
           const double R = m.radius, hl = 0.5 * m.length;
           const double Rl = scene_.effects.lifters ? R - m.lifters.height : R;
-          // The tests in a vectorised loop (flags), then a scalar pass compacts the flagged.
-          constexpr int kChunk = 256;
-          int cand[kChunk];
-          std::int32_t flag[kChunk];
-          for (int ib = p0; ib < p1; ib += kChunk) {
-            const int m_ = std::min(p1 - ib, kChunk);
-            const double* __restrict px = &pos_.data()[ib].x;  // Vec3 = 3 doubles (vec3.hpp)
-            const double* __restrict rr = rad_.data() + ib;
-            const std::uint32_t* __restrict wm = wmask_.data() + ib;
-#pragma omp simd
-            for (int u = 0; u < m_; ++u) {
-              const double x = px[3 * u], y = px[3 * u + 1], z = px[3 * u + 2];
-              const double r = rr[u];
-              const double rxy2 = x * x + y * y;
-              flag[u] = static_cast<std::int32_t>((wm[u] != 0) | (rxy2 > (R - r) * (R - r)) |
-                                                  (rxy2 > (Rl - r) * (Rl - r)) | (z - r < -hl) | (z + r > hl));
-            }
-            int nc = 0;
-            for (int u = 0; u < m_; ++u) {
-              cand[nc] = ib + u;
-              nc += flag[u];
-            }
+          const bool batched = !scene_.effects.lifters;  // shell and caps only: wall_forces_mill
+          int* const cand = wcand_[tid].data();
+          const int nc = wall_candidates(p0, p1, pos_.data(), rad_.data(), wmask_.data(), R, Rl, hl, cand);
+          if (batched) wall_forces_mill<F>(cand, nc, tid, tt, om, acc, exc);
+          else
             for (int u = 0; u < nc; ++u) wall_forces<F>(cand[u], tid, tt, om, ph, acc, exc);
-          }
         } else {
           for (int i = p0; i < p1; ++i) wall_forces<F>(i, tid, tt, om, ph, acc, exc);
         }

@@ -196,6 +196,10 @@ class Simulation {
   template <class F> void pair_forces(int tid, double t);
   template <class F> void wall_forces(std::size_t i, int tid, double t, double om, double phi,
                                       EnergyAcc& acc, double& excursion);
+  // The same for the candidates cand[0..nc) of a mill without lifters or planes, their contacts
+  // computed in batches (contact_step), applied in wall_forces' order: the same bits.
+  template <class F> void wall_forces_mill(const int* cand, int nc, int tid, double t, double om,
+                                           EnergyAcc& acc, double& excursion);
   void rebuild();                 // outside a parallel region
   void rebuild_team(int tid);     // by every thread of the caller's parallel region
   bool rebuild_prepare();         // one thread: carry, grid, sort order; true if nothing is left to do
@@ -255,6 +259,7 @@ class Simulation {
   std::vector<ContactHist> whist_;   // [i * nslots + slot]
   std::vector<LogHist> wlog_;
   std::vector<std::uint32_t> wmask_;  // touching wall slots of each particle (bits)
+  std::vector<std::vector<int>> wcand_;  // per thread: its wall candidates of the step (run_steps)
 
   // Neighbour list (half, CSR). Contact history is kept only for touching pairs, in a pool
   // per thread: hidx_[k] is the slot of list entry k's contact in the pool of the thread that

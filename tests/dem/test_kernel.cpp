@@ -266,3 +266,269 @@ TEST(Kernel, PairLoopEqualsBruteForceWithMeasuredOrSkewedBalance) {
   check<false>(2, Balance::Work, {0.2, 0.8});
   check<true>(3, Balance::Work, {0.6, 0.1, 0.3});
 }
+
+// The mill's walls (shell and end caps; wall_forces_mill, the batched path of a mill without
+// lifters) against a brute-force reference of their own: a small drum turning at a constant
+// speed, particles thrown at the shell and the caps with random spins, gravity on. The
+// reference computes each wall contact from its own geometry (the shell as the local tangent
+// plane at the particle, R* = R of the particle, m* = its mass; science.md §4) with eval_contact,
+// its own history per (particle, wall), the pairs by brute force as above, its own velocity
+// Verlet, and its own wall work (trapezoid of F · v_wall) and drum torque integral. Agreement
+// to round-off amplified by the collisions, as for the pair loop.
+namespace {
+
+PairParams ref_wall_params(const Material& ma, const Material& mw, double ra, double mass_a,
+                           const Interaction& in) {
+  const double pi = std::numbers::pi;
+  const double estar = 1.0 / ((1 - ma.poisson * ma.poisson) / (2 * ma.shear_modulus * (1 + ma.poisson)) +
+                              (1 - mw.poisson * mw.poisson) / (2 * mw.shear_modulus * (1 + mw.poisson)));
+  const double gstar = 1.0 / ((2 - ma.poisson) / ma.shear_modulus + (2 - mw.poisson) / mw.shear_modulus);
+  const double le = std::log(in.restitution);
+  const double beta = le / std::sqrt(le * le + pi * pi);
+  PairParams p;
+  p.kn = 4.0 / 3.0 * estar * std::sqrt(ra);
+  p.cn = -2.0 * std::sqrt(5.0 / 6.0) * beta * std::sqrt(2.0 * estar * std::sqrt(ra) * mass_a);
+  p.kt = 8.0 * gstar * std::sqrt(ra);
+  p.ct = -2.0 * std::sqrt(5.0 / 6.0) * beta * std::sqrt(8.0 * gstar * std::sqrt(ra) * mass_a);
+  p.mu_s = in.sliding_friction;
+  p.mu_r = in.rolling_friction;
+  p.m_R = 2.0 * mass_a;
+  return p;
+}
+
+struct WallOutcome {
+  double max_dx = 0, max_dv = 0, max_dw = 0, vscale = 0, wscale = 0;
+  EnergyTotals eng, ref;
+  double torque_eng = 0, torque_ref = 0;
+  std::size_t wall_contacts = 0, wall_sliding = 0, wall_touching_max = 0, pair_contacts = 0;
+};
+
+WallOutcome run_drum(int threads, int steps) {
+  Scene s;
+  s.materials.push_back({"glass", 1e7, 0.3, 2500});
+  s.materials.push_back({"steel", 3e7, 0.28, 7800});
+  const Interaction in{0.7, 0.5, 0.02};
+  s.set_interaction(0, 0, in);
+  s.set_interaction(0, 1, in);
+  s.set_interaction(1, 1, in);
+  s.species.push_back({"feed", 0, Role::Feed, 0.001, 0});
+  s.species.push_back({"media", 1, Role::Media, 0.002, 0});
+  s.effects.tangential = s.effects.rolling = s.effects.impact_log = true;
+  s.effects.gravity = true;
+  s.mill.enabled = true;
+  s.mill.radius = 0.012;
+  s.mill.length = 0.01;
+  s.mill.speed = 50.0;  // rad/s: the shell moves at 0.6 m/s
+  s.mill.ramp_time = 0.0;
+  s.mill.material = 1;
+  s.dt = 2e-6;
+  Simulation sim(s, threads);
+  sim.insert_in_box(1, 6, Vec3{-0.008, -0.008, -0.0045}, Vec3{0.008, 0.008, 0.0045}, 3);
+  sim.insert_in_box(0, 80, Vec3{-0.0085, -0.0085, -0.0045}, Vec3{0.0085, 0.0085, 0.0045}, 9);
+  sim.start_rotation(0.0);
+  const int N = static_cast<int>(sim.size());
+  // Outward velocities (at the shell and the caps within a few hundred steps) with a random
+  // part, random spins.
+  std::mt19937_64 g(17);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int id = 0; id < N; ++id) {
+    const Vec3 x = sim.position_of(id);
+    sim.velocity_of(id) = 150.0 * x + 0.3 * Vec3{u(g), u(g), u(g)};
+    sim.angular_velocity_of(id) = 300.0 * Vec3{u(g), u(g), u(g)};
+  }
+  std::vector<Vec3> x(N), v(N), w(N);
+  std::vector<double> r(N), m(N), I(N);
+  std::vector<int> sp(N);
+  for (int id = 0; id < N; ++id) {
+    const std::size_t k = sim.index_of(id);
+    x[id] = sim.positions()[k];
+    v[id] = sim.velocities()[k];
+    w[id] = sim.angular_velocities()[k];
+    sp[id] = sim.species()[k];
+    r[id] = s.species[sp[id]].radius;
+    m[id] = 4.0 / 3.0 * std::numbers::pi * r[id] * r[id] * r[id] * s.materials[s.species[sp[id]].material].density;
+    I[id] = 0.4 * m[id] * r[id] * r[id];
+  }
+  std::vector<PairParams> pp(4), wp(2);
+  for (int a = 0; a < 2; ++a) {
+    const double ra = s.species[a].radius;
+    const Material& ma = s.materials[s.species[a].material];
+    const double mass_a = 4.0 / 3.0 * std::numbers::pi * ra * ra * ra * ma.density;
+    wp[a] = ref_wall_params(ma, s.materials[1], ra, mass_a, in);
+    for (int b = 0; b < 2; ++b) {
+      const double rb = s.species[b].radius;
+      const Material& mb = s.materials[s.species[b].material];
+      pp[a * 2 + b] = ref_params(ma, mb, ra, rb, mass_a, 4.0 / 3.0 * std::numbers::pi * rb * rb * rb * mb.density, in);
+    }
+  }
+  using F = Flags<true, true, true, false>;
+  std::map<std::pair<int, int>, std::pair<ContactHist, LogHist>> hist, whist;  // pairs; (id, wall)
+  EnergyAcc acc;
+  double d_rolling = 0, w_wall = 0, torque = 0;
+  std::vector<Vec3> f(N), tq(N), wh(N);
+  std::vector<double> roll(N);
+  WallOutcome out;
+  const double dt = s.dt, hdt = 0.5 * dt, om = s.mill.speed, R = s.mill.radius, hl = 0.5 * s.mill.length;
+  double t = 0;
+  // Wall q of particle a: unit normal n (wall to particle), overlap, contact point c on the wall.
+  auto wall_geometry = [&](int a, int q, Vec3& n, double& delta, Vec3& c) {
+    if (q == 0) {  // shell: the plane tangent to the cylinder at the particle's azimuth
+      const double rho = std::hypot(x[a].x, x[a].y);
+      const Vec3 e{x[a].x / rho, x[a].y / rho, 0.0};
+      n = -1.0 * e;
+      delta = rho + r[a] - R;
+      c = Vec3{R * e.x, R * e.y, x[a].z};
+    } else {  // caps z = -hl (q = 1), z = +hl (q = 2)
+      const double zc = q == 1 ? -hl : hl;
+      n = Vec3{0, 0, q == 1 ? 1.0 : -1.0};
+      delta = r[a] - std::fabs(x[a].z - zc);
+      c = Vec3{x[a].x, x[a].y, zc};
+    }
+  };
+  auto forces = [&]() {
+    for (int i = 0; i < N; ++i) { f[i] = Vec3{}; tq[i] = Vec3{}; roll[i] = 0; }
+    for (int a = 0; a < N; ++a)
+      for (int b = a + 1; b < N; ++b) {
+        const Vec3 d = x[a] - x[b];
+        const double r2 = dot(d, d), sr = r[a] + r[b];
+        const auto key = std::make_pair(a, b);
+        auto it = hist.find(key);
+        if (r2 >= sr * sr) {
+          if (it != hist.end()) {
+            const Vec3 n = d * (1.0 / std::sqrt(r2));
+            const Vec3 vrel = (v[a] - v[b]) - cross(r[a] * w[a] + r[b] * w[b], n);
+            end_contact<F>(n, vrel, dt, it->second.first, &it->second.second, acc);
+            hist.erase(it);
+          }
+          continue;
+        }
+        if (it == hist.end()) {
+          it = hist.emplace(key, std::pair<ContactHist, LogHist>{}).first;
+          ++out.pair_contacts;
+        }
+        const double dist = std::sqrt(r2);
+        const Vec3 n = d * (1.0 / dist);
+        const Vec3 vrel = (v[a] - v[b]) - cross(r[a] * w[a] + r[b] * w[b], n);
+        const ContactOut o = eval_contact<F>(pp[sp[a] * 2 + sp[b]], n, sr - dist, vrel, dt, t, it->second.first,
+                                             &it->second.second, acc);
+        f[a] += o.force;
+        f[b] -= o.force;
+        const Vec3 c = cross(n, o.ft);
+        tq[a] -= r[a] * c;
+        tq[b] -= r[b] * c;
+        const double mr = pp[sp[a] * 2 + sp[b]].mu_r * std::fabs(o.fn);
+        roll[a] += mr * r[a];
+        roll[b] += mr * r[b];
+      }
+    for (int a = 0; a < N; ++a)
+      for (int q = 0; q < 3; ++q) {
+        Vec3 n, c;
+        double delta;
+        wall_geometry(a, q, n, delta, c);
+        const Vec3 vw{-om * c.y, om * c.x, 0.0};  // the wall's velocity at c (drum turning about z)
+        const Vec3 vrel = v[a] - r[a] * cross(w[a], n) - vw;
+        const auto key = std::make_pair(a, q);
+        auto it = whist.find(key);
+        if (delta <= 0) {
+          if (it != whist.end()) {
+            w_wall += 0.5 * dot(it->second.first.f_prev, vw) * dt;
+            end_contact<F>(n, vrel, dt, it->second.first, &it->second.second, acc);
+            whist.erase(it);
+          }
+          continue;
+        }
+        if (it == whist.end()) {
+          it = whist.emplace(key, std::pair<ContactHist, LogHist>{}).first;
+          ++out.wall_contacts;
+        }
+        const PairParams& p = wp[sp[a]];
+        ContactHist& h = it->second.first;
+        const Vec3 f_prev = h.touching ? h.f_prev : Vec3{};
+        const ContactOut o = eval_contact<F>(p, n, delta, vrel, dt, t, h, &it->second.second, acc);
+        if (std::fabs(dot(o.ft, o.ft) - p.mu_s * p.mu_s * o.fn * o.fn) < 1e-9 * o.fn * o.fn) ++out.wall_sliding;
+        w_wall += 0.5 * dot(f_prev + o.force, vw) * dt;
+        h.f_prev = o.force;
+        torque += cross(c, o.force).z * dt;
+        f[a] += o.force;
+        tq[a] -= r[a] * cross(n, o.ft);
+        roll[a] += p.mu_r * std::fabs(o.fn) * r[a];
+      }
+    for (int i = 0; i < N; ++i) f[i] += m[i] * s.gravity;
+  };
+  auto rolling_torque = [&]() {
+    for (int i = 0; i < N; ++i) {
+      wh[i] = Vec3{};
+      const double wn = norm(w[i]);
+      if (roll[i] > 0 && wn > 0) {
+        wh[i] = w[i] * (1.0 / wn);
+        tq[i] -= roll[i] * wh[i];
+      }
+    }
+  };
+  forces();
+  rolling_torque();
+  for (int n = 0; n < steps; ++n) {
+    for (int i = 0; i < N; ++i) {
+      v[i] += (hdt / m[i]) * f[i];
+      w[i] += (hdt / I[i]) * tq[i];
+      x[i] += dt * v[i];
+    }
+    t = (n + 1) * dt;
+    forces();
+    rolling_torque();
+    for (int i = 0; i < N; ++i) {
+      v[i] += (hdt / m[i]) * f[i];
+      w[i] += (hdt / I[i]) * tq[i];
+      d_rolling += roll[i] * dot(wh[i], w[i]) * dt;
+    }
+    out.wall_touching_max = std::max(out.wall_touching_max, whist.size());
+  }
+  // In chunks of 10 steps (wall histories carried across the calls).
+  for (int done = 0; done < steps; done += 10) sim.step(std::min(10, steps - done));
+  for (int id = 0; id < N; ++id) {
+    const std::size_t k = sim.index_of(id);
+    out.max_dx = std::max(out.max_dx, norm(sim.positions()[k] - x[id]));
+    out.max_dv = std::max(out.max_dv, norm(sim.velocities()[k] - v[id]));
+    out.max_dw = std::max(out.max_dw, norm(sim.angular_velocities()[k] - w[id]));
+    out.vscale = std::max(out.vscale, norm(v[id]));
+    out.wscale = std::max(out.wscale, norm(w[id]));
+  }
+  out.eng = sim.energy();
+  out.ref.d_normal = acc.d_normal;
+  out.ref.d_tangential = acc.d_tangential;
+  out.ref.d_sliding = acc.d_sliding;
+  out.ref.d_rolling = d_rolling;
+  out.ref.w_wall = w_wall;
+  out.torque_eng = sim.torque_integral();
+  out.torque_ref = torque;
+  return out;
+}
+
+}  // namespace
+
+TEST(Kernel, MillWallsEqualBruteForce) {
+  for (const int threads : {1, 2}) {
+    const WallOutcome o = run_drum(threads, 3000);
+    SCOPED_TRACE(::testing::Message() << "threads " << threads);
+    std::printf("threads %d: wall contacts %zu (sliding steps %zu, at most %zu touching at once), pair contacts %zu; "
+                "|dx| %.2e m, |dv| %.2e (of %.2e), |dw| %.2e (of %.2e); wall work %.4e J, torque integral %.4e N m s\n",
+                threads, o.wall_contacts, o.wall_sliding, o.wall_touching_max, o.pair_contacts, o.max_dx, o.max_dv,
+                o.vscale, o.max_dw, o.wscale, o.ref.w_wall, o.torque_ref);
+    // The drum must exercise the walls: contacts with the shell and caps starting, sliding, ending.
+    EXPECT_GT(o.wall_contacts, 60u);
+    EXPECT_GT(o.wall_sliding, 100u);
+    EXPECT_GE(o.wall_touching_max, 8u);
+    EXPECT_LT(o.max_dx, 1e-12);
+    EXPECT_LT(o.max_dv, 1e-9 * o.vscale);
+    EXPECT_LT(o.max_dw, 1e-9 * o.wscale);
+    auto rel = [](double a, double b) { return std::fabs(a - b) / std::max(std::fabs(b), 1e-300); };
+    EXPECT_LT(rel(o.eng.w_wall, o.ref.w_wall), 1e-9) << o.eng.w_wall << " vs " << o.ref.w_wall;
+    EXPECT_LT(rel(o.torque_eng, o.torque_ref), 1e-9) << o.torque_eng << " vs " << o.torque_ref;
+    EXPECT_LT(rel(o.eng.d_normal, o.ref.d_normal), 1e-9) << o.eng.d_normal << " vs " << o.ref.d_normal;
+    EXPECT_LT(rel(o.eng.d_tangential, o.ref.d_tangential), 1e-9) << o.eng.d_tangential << " vs " << o.ref.d_tangential;
+    EXPECT_LT(rel(o.eng.d_sliding, o.ref.d_sliding), 1e-9) << o.eng.d_sliding << " vs " << o.ref.d_sliding;
+    EXPECT_LT(rel(o.eng.d_rolling, o.ref.d_rolling), 1e-9) << o.eng.d_rolling << " vs " << o.ref.d_rolling;
+    EXPECT_NE(o.ref.w_wall, 0.0);
+    EXPECT_GT(o.ref.d_sliding, 0);
+  }
+}
