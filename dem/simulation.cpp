@@ -195,6 +195,72 @@ MILLSIM_CLONES void wall_step_tc(Soa& S, int m, double dt) { contact_step<true, 
 MILLSIM_CLONES void wall_step_t(Soa& S, int m, double dt) { contact_step<true, false, false>(S, m, dt); }
 MILLSIM_CLONES void wall_step_c(Soa& S, int m, double dt) { contact_step<false, true, false>(S, m, dt); }
 MILLSIM_CLONES void wall_step_n(Soa& S, int m, double dt) { contact_step<false, false, false>(S, m, dt); }
+// eval_contact's updates of the history h, the energy accumulators and the impact log lh
+// (Log kernels) from contact u of a batch computed by contact_step: the same operations in
+// the same order (a fresh contact starts from empty records). Returns the force on a.
+template <class F>
+[[gnu::always_inline]] inline Vec3 apply_step(const Soa& S, int u, bool first, double m_R, double t,
+                                              ContactHist& h, LogHist* lh, EnergyAcc& acc) {
+  if (first) {
+    h = ContactHist{};
+    h.touching = 1;
+  }
+  h.un = S.un[u];
+  acc.d_normal += S.wdn[u];
+  h.fnd_prev = S.fnd[u];
+  if constexpr (F::tangential) {
+    h.spring = Vec3{S.sx[u], S.sy[u], S.sz[u]};
+    acc.d_tangential += S.wdt[u];
+    acc.d_sliding += S.wsl[u];
+    h.ftd_prev = Vec3{S.tdx[u], S.tdy[u], S.tdz[u]};
+    h.fts_prev = Vec3{S.tsx[u], S.tsy[u], S.tsz[u]};
+    h.ut_prev = S.ut[u];
+  }
+  if constexpr (F::log) {
+    if (first) {
+      *lh = LogHist{};
+      lh->e_coll = 0.5 * m_R * S.vn[u] * S.vn[u];  // Eqs. 16-17
+      lh->t_start = t;
+    }
+    lh->ed_n += S.wdn[u];
+    lh->ed_t += F::tangential ? S.wdt[u] : 0.0;
+    // Peaks without a branch (it was mispredicted); std::max(a, b) = a < b ? b : a keeps the
+    // old value on a NaN, as the comparison did.
+    lh->f_peak = std::max(lh->f_peak, S.fn[u]);
+    lh->d_peak = std::max(lh->d_peak, S.delta[u]);
+  }
+  return Vec3{S.fx[u], S.fy[u], S.fz[u]};
+}
+
+// The mill's shell and end caps for a particle at x (radius r, touching wall slots mask):
+// each wall it may touch, in slot order, as visit(slot, n, delta, rc, vw) — n the unit normal
+// from the wall to the particle, delta the overlap (<= 0: apart), rc the contact point on the
+// wall, vw the wall's velocity there (the drum turns at om about z). The shell is the inner
+// cylinder treated locally as a plane (R* = R of the particle). Updates the largest
+// excursion of a centre beyond the vessel (radially, axially).
+template <class Visit>
+[[gnu::always_inline]] inline void mill_shell_caps(const Vec3& x, double r, std::uint32_t mask, double R,
+                                                   double hl, double om, double& excursion, Visit&& visit) {
+  const double rxy2 = x.x * x.x + x.y * x.y;
+  if (rxy2 > (R - r) * (R - r) || (mask & (1u << kSlotShell))) {
+    const double rxy = std::sqrt(rxy2);
+    const double inv = rxy > 0 ? 1.0 / rxy : 0.0;
+    const Vec3 n{-x.x * inv, -x.y * inv, 0.0};
+    const Vec3 rc{x.x * inv * R, x.y * inv * R, x.z};
+    visit(kSlotShell, n, rxy + r - R, rc, Vec3{-om * rc.y, om * rc.x, 0.0});
+    const double exc = rxy - R;
+    if (exc > excursion) excursion = exc;
+  }
+  // End caps z = -L/2 and z = +L/2, rotating with the drum.
+  const Vec3 vcap{-om * x.y, om * x.x, 0.0};
+  if (x.z - r < -hl || (mask & (1u << kSlotCapLo)))
+    visit(kSlotCapLo, Vec3{0, 0, 1}, -hl - (x.z - r), Vec3{x.x, x.y, -hl}, vcap);
+  if (x.z + r > hl || (mask & (1u << kSlotCapHi)))
+    visit(kSlotCapHi, Vec3{0, 0, -1}, x.z + r - hl, Vec3{x.x, x.y, hl}, vcap);
+  const double ez = std::fabs(x.z) - hl;
+  if (ez > excursion) excursion = ez;
+}
+
 // The particles of [p0, p1) that may touch a wall of the mill: near the shell (R), a lifter's
 // tip circle (Rl) or an end cap (z = -hl, +hl), or touching a wall slot (wmask) — wall_forces'
 // tests, same expressions — written to cand in index order; returns their number. The tests
@@ -1423,37 +1489,8 @@ void Simulation::pair_forces(int tid, double t) {
         q = P.acquire(F::log);
         hx[k] = q;
       }
-      ContactHist& h = P.h[q];
-      if (first[m]) {
-        h = ContactHist{};
-        h.touching = 1;
-      }
-      h.un = S.un[m];
-      acc.d_normal += S.wdn[m];
-      h.fnd_prev = S.fnd[m];
-      const Vec3 force{S.fx[m], S.fy[m], S.fz[m]};
-      if constexpr (F::tangential) {
-        h.spring = Vec3{S.sx[m], S.sy[m], S.sz[m]};
-        acc.d_tangential += S.wdt[m];
-        acc.d_sliding += S.wsl[m];
-        h.ftd_prev = Vec3{S.tdx[m], S.tdy[m], S.tdz[m]};
-        h.fts_prev = Vec3{S.tsx[m], S.tsy[m], S.tsz[m]};
-        h.ut_prev = S.ut[m];
-      }
-      if constexpr (F::log) {
-        LogHist* lh = &P.l[q];
-        if (first[m]) {
-          *lh = LogHist{};
-          lh->e_coll = 0.5 * pm[m]->m_R * S.vn[m] * S.vn[m];  // Eqs. 16-17
-          lh->t_start = t;
-        }
-        lh->ed_n += S.wdn[m];
-        lh->ed_t += F::tangential ? S.wdt[m] : 0.0;
-        // Peaks without a branch (it was mispredicted); std::max(a, b) = a < b ? b : a keeps
-        // the old value on a NaN, as the comparison did.
-        lh->f_peak = std::max(lh->f_peak, S.fn[m]);
-        lh->d_peak = std::max(lh->d_peak, S.delta[m]);
-      }
+      const Vec3 force =
+          apply_step<F>(S, m, first[m], pm[m]->m_R, t, P.h[q], F::log ? &P.l[q] : nullptr, acc);
       const bool oj = own(j);
       ra.fi += force;
       (oj ? fo : ff)[j] -= force;
@@ -1548,30 +1585,16 @@ void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double
   if (scene_.mill.enabled) {
     const auto& m = scene_.mill;
     const double R = m.radius, hl = 0.5 * m.length;
-    const double rxy2 = x.x * x.x + x.y * x.y;
-    // Shell (inner cylinder surface, treated locally as a plane: R* = R of the particle).
-    if (rxy2 > (R - r) * (R - r) || (mask & (1u << kSlotShell))) {
-      const double rxy = std::sqrt(rxy2);
-      const double inv = rxy > 0 ? 1.0 / rxy : 0.0;
-      const Vec3 n{-x.x * inv, -x.y * inv, 0.0};
-      const Vec3 rc{x.x * inv * R, x.y * inv * R, x.z};
-      contact(kSlotShell, 0, n, rxy + r - R, rc, Vec3{-om * rc.y, om * rc.x, 0.0}, true);
-      const double exc = rxy - R;
-      if (exc > excursion) excursion = exc;
-    }
-    // End caps z = -L/2 and z = +L/2, rotating with the drum.
-    const Vec3 vcap{-om * x.y, om * x.x, 0.0};
-    if (x.z - r < -hl || (mask & (1u << kSlotCapLo)))
-      contact(kSlotCapLo, 0, Vec3{0, 0, 1}, -hl - (x.z - r), Vec3{x.x, x.y, -hl}, vcap, true);
-    if (x.z + r > hl || (mask & (1u << kSlotCapHi)))
-      contact(kSlotCapHi, 0, Vec3{0, 0, -1}, x.z + r - hl, Vec3{x.x, x.y, hl}, vcap, true);
-    const double ez = std::fabs(x.z) - hl;
-    if (ez > excursion) excursion = ez;
+    mill_shell_caps(x, r, mask, R, hl, om, excursion,
+                    [&](int slot, const Vec3& n, double delta, const Vec3& rc, const Vec3& vw) {
+                      contact(slot, 0, n, delta, rc, vw, true);
+                    });
     base = 3;
     if (scene_.effects.lifters) {
       const auto& L = m.lifters;
       bool used[2] = {false, false};
       auto geom = [&](int k, Vec3& n, double& delta, Vec3& rc) { lifter_geometry(m, phi, k, x, r, n, delta, rc); };
+      const double rxy2 = x.x * x.x + x.y * x.y;
       if (rxy2 > (R - L.height - r) * (R - L.height - r) || (mask & (3u << kSlotLifter))) {
         for (int k = 0; k < L.count; ++k) {
           Vec3 n, rc;
@@ -1678,35 +1701,9 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
         }
         continue;
       }
-      // eval_contact's history and log updates, from the batch's results.
+      // eval_contact's updates, from the batch's results.
       const int u = c.m;
-      if (c.first) {
-        h = ContactHist{};
-        h.touching = 1;
-      }
-      h.un = S.un[u];
-      acc.d_normal += S.wdn[u];
-      h.fnd_prev = S.fnd[u];
-      const Vec3 force{S.fx[u], S.fy[u], S.fz[u]};
-      if constexpr (F::tangential) {
-        h.spring = Vec3{S.sx[u], S.sy[u], S.sz[u]};
-        acc.d_tangential += S.wdt[u];
-        acc.d_sliding += S.wsl[u];
-        h.ftd_prev = Vec3{S.tdx[u], S.tdy[u], S.tdz[u]};
-        h.fts_prev = Vec3{S.tsx[u], S.tsy[u], S.tsz[u]};
-        h.ut_prev = S.ut[u];
-      }
-      if constexpr (F::log) {
-        if (c.first) {
-          *lh = LogHist{};
-          lh->e_coll = 0.5 * c.p->m_R * S.vn[u] * S.vn[u];  // Eqs. 16-17
-          lh->t_start = t;
-        }
-        lh->ed_n += S.wdn[u];
-        lh->ed_t += F::tangential ? S.wdt[u] : 0.0;
-        lh->f_peak = std::max(lh->f_peak, S.fn[u]);
-        lh->d_peak = std::max(lh->d_peak, S.delta[u]);
-      }
+      const Vec3 force = apply_step<F>(S, u, c.first, c.p->m_R, t, h, lh, acc);
       // wall_forces' contact() after eval_contact.
       acc.w_wall += 0.5 * dot(h.f_prev + force, c.vw) * dt;  // trapezoid, contact.hpp
       h.f_prev = force;
@@ -1761,24 +1758,7 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
       }
       ++m;
     };
-    // wall_forces' geometry: shell, then the end caps.
-    const double rxy2 = x.x * x.x + x.y * x.y;
-    if (rxy2 > (R - r) * (R - r) || (mask & (1u << kSlotShell))) {
-      const double rxy = std::sqrt(rxy2);
-      const double inv = rxy > 0 ? 1.0 / rxy : 0.0;
-      const Vec3 n{-x.x * inv, -x.y * inv, 0.0};
-      const Vec3 rc{x.x * inv * R, x.y * inv * R, x.z};
-      contact(kSlotShell, n, rxy + r - R, rc, Vec3{-om * rc.y, om * rc.x, 0.0});
-      const double exc = rxy - R;
-      if (exc > excursion) excursion = exc;
-    }
-    const Vec3 vcap{-om * x.y, om * x.x, 0.0};
-    if (x.z - r < -hl || (mask & (1u << kSlotCapLo)))
-      contact(kSlotCapLo, Vec3{0, 0, 1}, -hl - (x.z - r), Vec3{x.x, x.y, -hl}, vcap);
-    if (x.z + r > hl || (mask & (1u << kSlotCapHi)))
-      contact(kSlotCapHi, Vec3{0, 0, -1}, x.z + r - hl, Vec3{x.x, x.y, hl}, vcap);
-    const double ez = std::fabs(x.z) - hl;
-    if (ez > excursion) excursion = ez;
+    mill_shell_caps(x, r, mask, R, hl, om, excursion, contact);  // wall_forces' geometry
   }
   apply();
 }

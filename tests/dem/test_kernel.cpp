@@ -48,6 +48,54 @@ PairParams ref_params(const Material& ma, const Material& mb, double ra, double 
   return p;
 }
 
+using RefHist = std::map<std::pair<int, int>, std::pair<ContactHist, LogHist>>;
+
+// The references' pair forces: every pair once, by brute force, with eval_contact and a
+// history keyed by the pair of ids; f, tq, roll are added to (rolling: sum of mu_r |F_n| R).
+// Counts the contacts that start (started) and the sliding contact-steps (sliding).
+template <class F>
+void ref_pair_forces(const std::vector<Vec3>& x, const std::vector<Vec3>& v, const std::vector<Vec3>& w,
+                     const std::vector<double>& r, const std::vector<int>& sp,
+                     const std::vector<PairParams>& pp, int nsp, double dt, double t, RefHist& hist,
+                     EnergyAcc& acc, std::vector<Vec3>& f, std::vector<Vec3>& tq, std::vector<double>& roll,
+                     std::size_t& started, std::size_t& sliding) {
+  const int N = static_cast<int>(x.size());
+  for (int a = 0; a < N; ++a)
+    for (int b = a + 1; b < N; ++b) {
+      const Vec3 d = x[a] - x[b];
+      const double r2 = dot(d, d), sr = r[a] + r[b];
+      const auto key = std::make_pair(a, b);
+      auto it = hist.find(key);
+      if (r2 >= sr * sr) {
+        if (it != hist.end()) {
+          const Vec3 n = d * (1.0 / std::sqrt(r2));
+          const Vec3 vrel = (v[a] - v[b]) - cross(r[a] * w[a] + r[b] * w[b], n);
+          end_contact<F>(n, vrel, dt, it->second.first, &it->second.second, acc);
+          hist.erase(it);
+        }
+        continue;
+      }
+      if (it == hist.end()) {
+        it = hist.emplace(key, std::pair<ContactHist, LogHist>{}).first;
+        ++started;
+      }
+      const double dist = std::sqrt(r2);
+      const Vec3 n = d * (1.0 / dist);
+      const Vec3 vrel = (v[a] - v[b]) - cross(r[a] * w[a] + r[b] * w[b], n);
+      const PairParams& p = pp[sp[a] * nsp + sp[b]];
+      const ContactOut o = eval_contact<F>(p, n, sr - dist, vrel, dt, t, it->second.first, &it->second.second, acc);
+      if (std::fabs(dot(o.ft, o.ft) - p.mu_s * p.mu_s * o.fn * o.fn) < 1e-9 * o.fn * o.fn) ++sliding;
+      f[a] += o.force;
+      f[b] -= o.force;
+      const Vec3 c = cross(n, o.ft);
+      tq[a] -= r[a] * c;
+      tq[b] -= r[b] * c;
+      const double mr = p.mu_r * std::fabs(o.fn);
+      roll[a] += mr * r[a];
+      roll[b] += mr * r[b];
+    }
+}
+
 struct Outcome {
   double max_dx = 0, max_dv = 0, max_dw = 0, vscale = 0, wscale = 0;
   EnergyTotals eng, ref;
@@ -111,7 +159,7 @@ Outcome run_cluster(int threads, int steps, Balance balance, const std::vector<d
                                  4.0 / 3.0 * std::numbers::pi * rb * rb * rb * mb.density, in);
     }
   using F = Flags<true, true, true, Clip>;
-  std::map<std::pair<int, int>, std::pair<ContactHist, LogHist>> hist;
+  RefHist hist;
   EnergyAcc acc;
   double d_rolling = 0;
   std::vector<Vec3> f(N), tq(N);
@@ -121,40 +169,7 @@ Outcome run_cluster(int threads, int steps, Balance balance, const std::vector<d
   double t = 0;
   auto forces = [&]() {
     for (int i = 0; i < N; ++i) { f[i] = Vec3{}; tq[i] = Vec3{}; roll[i] = 0; }
-    for (int a = 0; a < N; ++a)
-      for (int b = a + 1; b < N; ++b) {
-        const Vec3 d = x[a] - x[b];
-        const double r2 = dot(d, d), sr = r[a] + r[b];
-        const auto key = std::make_pair(a, b);
-        auto it = hist.find(key);
-        if (r2 >= sr * sr) {
-          if (it != hist.end()) {
-            const Vec3 n = d * (1.0 / std::sqrt(r2));
-            const Vec3 vrel = (v[a] - v[b]) - cross(r[a] * w[a] + r[b] * w[b], n);
-            end_contact<F>(n, vrel, dt, it->second.first, &it->second.second, acc);
-            hist.erase(it);
-          }
-          continue;
-        }
-        if (it == hist.end()) {
-          it = hist.emplace(key, std::pair<ContactHist, LogHist>{}).first;
-          ++out.contacts_seen;
-        }
-        const double dist = std::sqrt(r2);
-        const Vec3 n = d * (1.0 / dist);
-        const Vec3 vrel = (v[a] - v[b]) - cross(r[a] * w[a] + r[b] * w[b], n);
-        const PairParams& p = pp[sp[a] * 2 + sp[b]];
-        const ContactOut o = eval_contact<F>(p, n, sr - dist, vrel, dt, t, it->second.first, &it->second.second, acc);
-        if (std::fabs(dot(o.ft, o.ft) - p.mu_s * p.mu_s * o.fn * o.fn) < 1e-9 * o.fn * o.fn) ++out.sliding_seen;
-        f[a] += o.force;
-        f[b] -= o.force;
-        const Vec3 c = cross(n, o.ft);
-        tq[a] -= r[a] * c;
-        tq[b] -= r[b] * c;
-        const double mr = p.mu_r * std::fabs(o.fn);
-        roll[a] += mr * r[a];
-        roll[b] += mr * r[b];
-      }
+    ref_pair_forces<F>(x, v, w, r, sp, pp, 2, dt, t, hist, acc, f, tq, roll, out.contacts_seen, out.sliding_seen);
   };
   // Rolling resistance type A (Eq. 15): torque sum(mu_r |F_n| R) opposing the spin.
   auto rolling_torque = [&](std::vector<Vec3>& wh) {
@@ -362,7 +377,7 @@ WallOutcome run_drum(int threads, int steps) {
     }
   }
   using F = Flags<true, true, true, false>;
-  std::map<std::pair<int, int>, std::pair<ContactHist, LogHist>> hist, whist;  // pairs; (id, wall)
+  RefHist hist, whist;  // pairs; (id, wall)
   EnergyAcc acc;
   double d_rolling = 0, w_wall = 0, torque = 0;
   std::vector<Vec3> f(N), tq(N), wh(N);
@@ -385,41 +400,10 @@ WallOutcome run_drum(int threads, int steps) {
       c = Vec3{x[a].x, x[a].y, zc};
     }
   };
+  std::size_t pair_sliding = 0;
   auto forces = [&]() {
     for (int i = 0; i < N; ++i) { f[i] = Vec3{}; tq[i] = Vec3{}; roll[i] = 0; }
-    for (int a = 0; a < N; ++a)
-      for (int b = a + 1; b < N; ++b) {
-        const Vec3 d = x[a] - x[b];
-        const double r2 = dot(d, d), sr = r[a] + r[b];
-        const auto key = std::make_pair(a, b);
-        auto it = hist.find(key);
-        if (r2 >= sr * sr) {
-          if (it != hist.end()) {
-            const Vec3 n = d * (1.0 / std::sqrt(r2));
-            const Vec3 vrel = (v[a] - v[b]) - cross(r[a] * w[a] + r[b] * w[b], n);
-            end_contact<F>(n, vrel, dt, it->second.first, &it->second.second, acc);
-            hist.erase(it);
-          }
-          continue;
-        }
-        if (it == hist.end()) {
-          it = hist.emplace(key, std::pair<ContactHist, LogHist>{}).first;
-          ++out.pair_contacts;
-        }
-        const double dist = std::sqrt(r2);
-        const Vec3 n = d * (1.0 / dist);
-        const Vec3 vrel = (v[a] - v[b]) - cross(r[a] * w[a] + r[b] * w[b], n);
-        const ContactOut o = eval_contact<F>(pp[sp[a] * 2 + sp[b]], n, sr - dist, vrel, dt, t, it->second.first,
-                                             &it->second.second, acc);
-        f[a] += o.force;
-        f[b] -= o.force;
-        const Vec3 c = cross(n, o.ft);
-        tq[a] -= r[a] * c;
-        tq[b] -= r[b] * c;
-        const double mr = pp[sp[a] * 2 + sp[b]].mu_r * std::fabs(o.fn);
-        roll[a] += mr * r[a];
-        roll[b] += mr * r[b];
-      }
+    ref_pair_forces<F>(x, v, w, r, sp, pp, 2, dt, t, hist, acc, f, tq, roll, out.pair_contacts, pair_sliding);
     for (int a = 0; a < N; ++a)
       for (int q = 0; q < 3; ++q) {
         Vec3 n, c;
