@@ -96,9 +96,90 @@ void ref_pair_forces(const std::vector<Vec3>& x, const std::vector<Vec3>& v, con
     }
 }
 
-struct Outcome {
+// A reference's own copy of the engine's initial state (by id: positions, velocities, spins,
+// radii, masses, inertias from the scene) and its own velocity Verlet (the engine's scheme:
+// half kick, drift, forces with the half-step velocities, rolling torque, half kick; the
+// rolling dissipation with the full-step spin).
+struct RefBed {
+  int N;
+  std::vector<Vec3> x, v, w, f, tq, wh;
+  std::vector<double> r, m, I, roll;
+  std::vector<int> sp;
+  double t = 0, d_rolling = 0;
+  RefBed(const Simulation& sim, const Scene& s)
+      : N(static_cast<int>(sim.size())), x(N), v(N), w(N), f(N), tq(N), wh(N), r(N), m(N), I(N), roll(N), sp(N) {
+    for (int id = 0; id < N; ++id) {
+      const std::size_t k = sim.index_of(id);
+      x[id] = sim.positions()[k];
+      v[id] = sim.velocities()[k];
+      w[id] = sim.angular_velocities()[k];
+      sp[id] = sim.species()[k];
+      r[id] = s.species[sp[id]].radius;
+      m[id] = 4.0 / 3.0 * std::numbers::pi * r[id] * r[id] * r[id] * s.materials[s.species[sp[id]].material].density;
+      I[id] = 0.4 * m[id] * r[id] * r[id];
+    }
+  }
+  // Rolling resistance type A (Eq. 15): torque sum(mu_r |F_n| R) opposing the spin.
+  void rolling_torque() {
+    for (int i = 0; i < N; ++i) {
+      wh[i] = Vec3{};
+      const double wn = norm(w[i]);
+      if (roll[i] > 0 && wn > 0) {
+        wh[i] = w[i] * (1.0 / wn);
+        tq[i] -= roll[i] * wh[i];
+      }
+    }
+  }
+  // steps of dt; forces() adds to f, tq, roll (zeroed before) at time t; after() ends a step.
+  template <class Forces, class After>
+  void run(int steps, double dt, Forces&& forces, After&& after) {
+    const double hdt = 0.5 * dt;
+    auto eval = [&] {
+      for (int i = 0; i < N; ++i) { f[i] = Vec3{}; tq[i] = Vec3{}; roll[i] = 0; }
+      forces();
+      rolling_torque();
+    };
+    eval();
+    for (int n = 0; n < steps; ++n) {
+      for (int i = 0; i < N; ++i) {
+        v[i] += (hdt / m[i]) * f[i];
+        w[i] += (hdt / I[i]) * tq[i];
+        x[i] += dt * v[i];
+      }
+      t = (n + 1) * dt;
+      eval();
+      for (int i = 0; i < N; ++i) {
+        v[i] += (hdt / m[i]) * f[i];
+        w[i] += (hdt / I[i]) * tq[i];
+        d_rolling += roll[i] * dot(wh[i], w[i]) * dt;
+      }
+      after();
+    }
+  }
+};
+
+// The engine's state and energies against a reference's: largest deviations by id, scales.
+struct Compared {
   double max_dx = 0, max_dv = 0, max_dw = 0, vscale = 0, wscale = 0;
   EnergyTotals eng, ref;
+};
+void compare(const Simulation& sim, const RefBed& bed, const EnergyAcc& acc, Compared& out) {
+  for (int id = 0; id < bed.N; ++id) {
+    const std::size_t k = sim.index_of(id);
+    out.max_dx = std::max(out.max_dx, norm(sim.positions()[k] - bed.x[id]));
+    out.max_dv = std::max(out.max_dv, norm(sim.velocities()[k] - bed.v[id]));
+    out.max_dw = std::max(out.max_dw, norm(sim.angular_velocities()[k] - bed.w[id]));
+    out.vscale = std::max(out.vscale, norm(bed.v[id]));
+    out.wscale = std::max(out.wscale, norm(bed.w[id]));
+  }
+  out.eng = sim.energy();
+  out.ref.d_normal = acc.d_normal;
+  out.ref.d_tangential = acc.d_tangential;
+  out.ref.d_sliding = acc.d_sliding;
+  out.ref.d_rolling = bed.d_rolling;
+}
+
+struct Outcome : Compared {
   std::size_t touching_eng = 0, touching_ref = 0, contacts_seen = 0, sliding_seen = 0;
   std::size_t partitions = 0;  // distinct row partitions seen (at the ends of 10-step chunks)
   std::vector<int> last_split;
@@ -136,19 +217,10 @@ Outcome run_cluster(int threads, int steps, Balance balance, const std::vector<d
     sim.angular_velocity_of(id) = 300.0 * Vec3{u(g), u(g), u(g)};
   }
   // The reference's own copy of the initial state, by id.
-  std::vector<Vec3> x(N), v(N), w(N);
-  std::vector<double> r(N), m(N), I(N);
-  std::vector<int> sp(N);
-  for (int id = 0; id < N; ++id) {
-    const std::size_t k = sim.index_of(id);
-    x[id] = sim.positions()[k];
-    v[id] = sim.velocities()[k];
-    w[id] = sim.angular_velocities()[k];
-    sp[id] = sim.species()[k];
-    r[id] = s.species[sp[id]].radius;
-    m[id] = 4.0 / 3.0 * std::numbers::pi * r[id] * r[id] * r[id] * s.materials[s.species[sp[id]].material].density;
-    I[id] = 0.4 * m[id] * r[id] * r[id];
-  }
+  RefBed bed(sim, s);
+  const auto &x = bed.x, &v = bed.v, &w = bed.w;
+  const auto& r = bed.r;
+  const auto& sp = bed.sp;
   std::vector<PairParams> pp(4);
   for (int a = 0; a < 2; ++a)
     for (int b = 0; b < 2; ++b) {
@@ -161,45 +233,15 @@ Outcome run_cluster(int threads, int steps, Balance balance, const std::vector<d
   using F = Flags<true, true, true, Clip>;
   RefHist hist;
   EnergyAcc acc;
-  double d_rolling = 0;
-  std::vector<Vec3> f(N), tq(N);
-  std::vector<double> roll(N);
   Outcome out;
-  const double dt = s.dt, hdt = 0.5 * dt;
-  double t = 0;
-  auto forces = [&]() {
-    for (int i = 0; i < N; ++i) { f[i] = Vec3{}; tq[i] = Vec3{}; roll[i] = 0; }
-    ref_pair_forces<F>(x, v, w, r, sp, pp, 2, dt, t, hist, acc, f, tq, roll, out.contacts_seen, out.sliding_seen);
-  };
-  // Rolling resistance type A (Eq. 15): torque sum(mu_r |F_n| R) opposing the spin.
-  auto rolling_torque = [&](std::vector<Vec3>& wh) {
-    for (int i = 0; i < N; ++i) {
-      wh[i] = Vec3{};
-      const double wn = norm(w[i]);
-      if (roll[i] > 0 && wn > 0) {
-        wh[i] = w[i] * (1.0 / wn);
-        tq[i] -= roll[i] * wh[i];
-      }
-    }
-  };
-  std::vector<Vec3> wh(N);
-  forces();
-  rolling_torque(wh);
-  for (int n = 0; n < steps; ++n) {
-    for (int i = 0; i < N; ++i) {
-      v[i] += (hdt / m[i]) * f[i];
-      w[i] += (hdt / I[i]) * tq[i];
-      x[i] += dt * v[i];
-    }
-    t = (n + 1) * dt;
-    forces();
-    rolling_torque(wh);
-    for (int i = 0; i < N; ++i) {
-      v[i] += (hdt / m[i]) * f[i];
-      w[i] += (hdt / I[i]) * tq[i];
-      d_rolling += roll[i] * dot(wh[i], w[i]) * dt;
-    }
-  }
+  const double dt = s.dt;
+  bed.run(
+      steps, dt,
+      [&] {
+        ref_pair_forces<F>(x, v, w, r, sp, pp, 2, dt, bed.t, hist, acc, bed.f, bed.tq, bed.roll, out.contacts_seen,
+                           out.sliding_seen);
+      },
+      [] {});
   // In chunks, noting the thread partitions the engine used.
   std::set<std::vector<int>> splits;
   for (int done = 0; done < steps; done += 10) {
@@ -208,19 +250,7 @@ Outcome run_cluster(int threads, int steps, Balance balance, const std::vector<d
   }
   out.partitions = splits.size();
   out.last_split = sim.row_split();
-  for (int id = 0; id < N; ++id) {
-    const std::size_t k = sim.index_of(id);
-    out.max_dx = std::max(out.max_dx, norm(sim.positions()[k] - x[id]));
-    out.max_dv = std::max(out.max_dv, norm(sim.velocities()[k] - v[id]));
-    out.max_dw = std::max(out.max_dw, norm(sim.angular_velocities()[k] - w[id]));
-    out.vscale = std::max(out.vscale, norm(v[id]));
-    out.wscale = std::max(out.wscale, norm(w[id]));
-  }
-  out.eng = sim.energy();
-  out.ref.d_normal = acc.d_normal;
-  out.ref.d_tangential = acc.d_tangential;
-  out.ref.d_sliding = acc.d_sliding;
-  out.ref.d_rolling = d_rolling;
+  compare(sim, bed, acc, out);
   out.touching_eng = sim.touching_contacts();
   out.touching_ref = hist.size();
   return out;
@@ -311,9 +341,7 @@ PairParams ref_wall_params(const Material& ma, const Material& mw, double ra, do
   return p;
 }
 
-struct WallOutcome {
-  double max_dx = 0, max_dv = 0, max_dw = 0, vscale = 0, wscale = 0;
-  EnergyTotals eng, ref;
+struct WallOutcome : Compared {
   double torque_eng = 0, torque_ref = 0;
   std::size_t wall_contacts = 0, wall_sliding = 0, wall_touching_max = 0, pair_contacts = 0;
 };
@@ -351,19 +379,12 @@ WallOutcome run_drum(int threads, int steps) {
     sim.velocity_of(id) = 150.0 * x + 0.3 * Vec3{u(g), u(g), u(g)};
     sim.angular_velocity_of(id) = 300.0 * Vec3{u(g), u(g), u(g)};
   }
-  std::vector<Vec3> x(N), v(N), w(N);
-  std::vector<double> r(N), m(N), I(N);
-  std::vector<int> sp(N);
-  for (int id = 0; id < N; ++id) {
-    const std::size_t k = sim.index_of(id);
-    x[id] = sim.positions()[k];
-    v[id] = sim.velocities()[k];
-    w[id] = sim.angular_velocities()[k];
-    sp[id] = sim.species()[k];
-    r[id] = s.species[sp[id]].radius;
-    m[id] = 4.0 / 3.0 * std::numbers::pi * r[id] * r[id] * r[id] * s.materials[s.species[sp[id]].material].density;
-    I[id] = 0.4 * m[id] * r[id] * r[id];
-  }
+  RefBed bed(sim, s);
+  const auto &x = bed.x, &v = bed.v, &w = bed.w;
+  const auto &r = bed.r, &m = bed.m;
+  const auto& sp = bed.sp;
+  auto &f = bed.f, &tq = bed.tq;
+  auto& roll = bed.roll;
   std::vector<PairParams> pp(4), wp(2);
   for (int a = 0; a < 2; ++a) {
     const double ra = s.species[a].radius;
@@ -379,12 +400,10 @@ WallOutcome run_drum(int threads, int steps) {
   using F = Flags<true, true, true, false>;
   RefHist hist, whist;  // pairs; (id, wall)
   EnergyAcc acc;
-  double d_rolling = 0, w_wall = 0, torque = 0;
-  std::vector<Vec3> f(N), tq(N), wh(N);
-  std::vector<double> roll(N);
+  double w_wall = 0, torque = 0;
   WallOutcome out;
-  const double dt = s.dt, hdt = 0.5 * dt, om = s.mill.speed, R = s.mill.radius, hl = 0.5 * s.mill.length;
-  double t = 0;
+  const double dt = s.dt, om = s.mill.speed, R = s.mill.radius, hl = 0.5 * s.mill.length;
+  const double& t = bed.t;
   // Wall q of particle a: unit normal n (wall to particle), overlap, contact point c on the wall.
   auto wall_geometry = [&](int a, int q, Vec3& n, double& delta, Vec3& c) {
     if (q == 0) {  // shell: the plane tangent to the cylinder at the particle's azimuth
@@ -402,7 +421,6 @@ WallOutcome run_drum(int threads, int steps) {
   };
   std::size_t pair_sliding = 0;
   auto forces = [&]() {
-    for (int i = 0; i < N; ++i) { f[i] = Vec3{}; tq[i] = Vec3{}; roll[i] = 0; }
     ref_pair_forces<F>(x, v, w, r, sp, pp, 2, dt, t, hist, acc, f, tq, roll, out.pair_contacts, pair_sliding);
     for (int a = 0; a < N; ++a)
       for (int q = 0; q < 3; ++q) {
@@ -439,49 +457,10 @@ WallOutcome run_drum(int threads, int steps) {
       }
     for (int i = 0; i < N; ++i) f[i] += m[i] * s.gravity;
   };
-  auto rolling_torque = [&]() {
-    for (int i = 0; i < N; ++i) {
-      wh[i] = Vec3{};
-      const double wn = norm(w[i]);
-      if (roll[i] > 0 && wn > 0) {
-        wh[i] = w[i] * (1.0 / wn);
-        tq[i] -= roll[i] * wh[i];
-      }
-    }
-  };
-  forces();
-  rolling_torque();
-  for (int n = 0; n < steps; ++n) {
-    for (int i = 0; i < N; ++i) {
-      v[i] += (hdt / m[i]) * f[i];
-      w[i] += (hdt / I[i]) * tq[i];
-      x[i] += dt * v[i];
-    }
-    t = (n + 1) * dt;
-    forces();
-    rolling_torque();
-    for (int i = 0; i < N; ++i) {
-      v[i] += (hdt / m[i]) * f[i];
-      w[i] += (hdt / I[i]) * tq[i];
-      d_rolling += roll[i] * dot(wh[i], w[i]) * dt;
-    }
-    out.wall_touching_max = std::max(out.wall_touching_max, whist.size());
-  }
+  bed.run(steps, dt, forces, [&] { out.wall_touching_max = std::max(out.wall_touching_max, whist.size()); });
   // In chunks of 10 steps (wall histories carried across the calls).
   for (int done = 0; done < steps; done += 10) sim.step(std::min(10, steps - done));
-  for (int id = 0; id < N; ++id) {
-    const std::size_t k = sim.index_of(id);
-    out.max_dx = std::max(out.max_dx, norm(sim.positions()[k] - x[id]));
-    out.max_dv = std::max(out.max_dv, norm(sim.velocities()[k] - v[id]));
-    out.max_dw = std::max(out.max_dw, norm(sim.angular_velocities()[k] - w[id]));
-    out.vscale = std::max(out.vscale, norm(v[id]));
-    out.wscale = std::max(out.wscale, norm(w[id]));
-  }
-  out.eng = sim.energy();
-  out.ref.d_normal = acc.d_normal;
-  out.ref.d_tangential = acc.d_tangential;
-  out.ref.d_sliding = acc.d_sliding;
-  out.ref.d_rolling = d_rolling;
+  compare(sim, bed, acc, out);
   out.ref.w_wall = w_wall;
   out.torque_eng = sim.torque_integral();
   out.torque_ref = torque;
