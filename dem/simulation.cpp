@@ -83,22 +83,22 @@ template <bool Tangential, bool Clip, bool Geometry = true>
     }
   } else {
 #pragma omp simd
-  for (int u = 0; u < m; ++u) {
-    const double dist = std::sqrt(S.r2[u]);
-    const double inv = 1.0 / dist;
-    const double nx = S.dx[u] * inv, ny = S.dy[u] * inv, nz = S.dz[u] * inv;
-    const double delta = S.sr[u] - dist;
-    // vrel = (v_i - v_j) - (r_i w_i + r_j w_j) x n
-    const double vx = S.dvx[u] - (S.wsy[u] * nz - S.wsz[u] * ny);
-    const double vy = S.dvy[u] - (S.wsz[u] * nx - S.wsx[u] * nz);
-    const double vz = S.dvz[u] - (S.wsx[u] * ny - S.wsy[u] * nx);
-    const double sd = std::sqrt(delta);
-    S.dx[u] = nx; S.dy[u] = ny; S.dz[u] = nz;     // now: the unit normal
-    S.dvx[u] = vx; S.dvy[u] = vy; S.dvz[u] = vz;  // now: vrel
-    S.delta[u] = delta;
-    S.r2[u] = sd;                                 // now: delta^(1/2)
-    S.sr[u] = std::sqrt(sd);                      // now: delta^(1/4)
-  }
+    for (int u = 0; u < m; ++u) {
+      const double dist = std::sqrt(S.r2[u]);
+      const double inv = 1.0 / dist;
+      const double nx = S.dx[u] * inv, ny = S.dy[u] * inv, nz = S.dz[u] * inv;
+      const double delta = S.sr[u] - dist;
+      // vrel = (v_i - v_j) - (r_i w_i + r_j w_j) x n
+      const double vx = S.dvx[u] - (S.wsy[u] * nz - S.wsz[u] * ny);
+      const double vy = S.dvy[u] - (S.wsz[u] * nx - S.wsx[u] * nz);
+      const double vz = S.dvz[u] - (S.wsx[u] * ny - S.wsy[u] * nx);
+      const double sd = std::sqrt(delta);
+      S.dx[u] = nx; S.dy[u] = ny; S.dz[u] = nz;     // now: the unit normal
+      S.dvx[u] = vx; S.dvy[u] = vy; S.dvz[u] = vz;  // now: vrel
+      S.delta[u] = delta;
+      S.r2[u] = sd;                                 // now: delta^(1/2)
+      S.sr[u] = std::sqrt(sd);                      // now: delta^(1/4)
+    }
   }
 #pragma omp simd
   for (int u = 0; u < m; ++u) {
@@ -379,11 +379,13 @@ template <bool Rolling, int Mode>
       ve[i] += (hdt * im[i]) * fr[i];
       om[i] += (hdt * ii[i]) * tr[i];
       if constexpr (Rolling) {
-        const double e = rl * (whx * om[i].x + why * om[i].y + whz * om[i].z) * dt;  // rl dot(wh, w) dt
+        // rl dot(wh, w) dt
+        const double e = rl * (whx * om[i].x + why * om[i].y + whz * om[i].z) * dt;
         droll += rl > 0 ? e : 0.0;
       }
     }
-    if constexpr (Mode == 2) maxd = std::max(maxd, part_a(i, hdt, dt, fr, tr, ve, om, po, xr, rl_, im, ii));
+    if constexpr (Mode == 2)
+      maxd = std::max(maxd, part_a(i, hdt, dt, fr, tr, ve, om, po, xr, rl_, im, ii));
   }
   *droll_out += droll;
   return maxd;
@@ -1640,13 +1642,15 @@ void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double
 template <class F>
 void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, double om,
                                   EnergyAcc& acc, double& excursion) {
-  // wall_forces for the shell and the two end caps, in two stages per batch of particles:
+  // wall_forces for the shell and the two end caps, in three stages per batch of particles:
   // (1) per particle, in slot order, the geometry of each wall it may touch (wall_forces'
   // tests and expressions) and the gathered inputs of each touching contact; (2) the contact
   // step of the batch (contact_step, vectorised; eval_contact's operations); (3) the results
   // applied in the order wall_forces applies them (per particle, slot by slot: history,
   // energies, wall work, torque, end of contacts, its force sums), so every sum is made in
-  // the same order: bit-identical to wall_forces.
+  // the same order: bit-identical to wall_forces. (A candidate with no wall contact at all
+  // is not written back; wall_forces adds its zero sums, which can only turn a -0.0 force
+  // component into +0.0.)
   const auto& mill = scene_.mill;
   const double R = mill.radius, hl = 0.5 * mill.length;
   const double dt = dt_;
@@ -1768,7 +1772,7 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
 // skin/2 (one thread); (C) pair forces of the thread's rows into its buffer; barrier;
 // (D) reduction of the buffers for the thread's particles (in thread order), walls,
 // gravity, rolling resistance, final half kick. D and the next A touch only the thread's own
-// particles, so two barriers a step suffice. Events and energies are gathered per thread and
+// particles, so two barriers a step suffice (and one loop does both: part_d_impl). Events and energies are gathered per thread and
 // processed after the region, in thread order (deterministic).
 template <class F>
 void Simulation::run_steps(std::int64_t n) {
