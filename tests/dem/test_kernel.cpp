@@ -26,15 +26,30 @@ using namespace millsim::dem;
 
 namespace {
 
-// science.md §4 (Eqs. 8, 12, 17) for spheres a, b.
-PairParams ref_params(const Material& ma, const Material& mb, double ra, double rb, double mass_a,
-                      double mass_b, const Interaction& in) {
+// A scene of feed beads (material 0) and media (material 1) with one interaction for every
+// pair of materials, the effects of the kernel tests on.
+Scene two_species_scene(const Material& feed, const Material& media, const Interaction& in, double r_feed,
+                        double r_media) {
+  Scene s;
+  s.materials.push_back(feed);
+  s.materials.push_back(media);
+  s.set_interaction(0, 0, in);
+  s.set_interaction(0, 1, in);
+  s.set_interaction(1, 1, in);
+  s.species.push_back({"feed", 0, Role::Feed, r_feed, 0});
+  s.species.push_back({"media", 1, Role::Media, r_media, 0});
+  s.effects.tangential = s.effects.rolling = s.effects.impact_log = true;
+  return s;
+}
+
+// science.md §4 (Eqs. 8, 12, 17) for bodies of materials ma, mb with reduced radius R* and
+// reduced mass m*, and the paper's m_R (Eq. 17).
+PairParams ref_params_star(const Material& ma, const Material& mb, double rstar, double mstar, double m_R,
+                           const Interaction& in) {
   const double pi = std::numbers::pi;
   const double estar = 1.0 / ((1 - ma.poisson * ma.poisson) / (2 * ma.shear_modulus * (1 + ma.poisson)) +
                               (1 - mb.poisson * mb.poisson) / (2 * mb.shear_modulus * (1 + mb.poisson)));
   const double gstar = 1.0 / ((2 - ma.poisson) / ma.shear_modulus + (2 - mb.poisson) / mb.shear_modulus);
-  const double rstar = ra * rb / (ra + rb);
-  const double mstar = mass_a * mass_b / (mass_a + mass_b);
   const double le = std::log(in.restitution);
   const double beta = le / std::sqrt(le * le + pi * pi);
   PairParams p;
@@ -44,8 +59,15 @@ PairParams ref_params(const Material& ma, const Material& mb, double ra, double 
   p.ct = -2.0 * std::sqrt(5.0 / 6.0) * beta * std::sqrt(8.0 * gstar * std::sqrt(rstar) * mstar);
   p.mu_s = in.sliding_friction;
   p.mu_r = in.rolling_friction;
-  p.m_R = 2.0 * mass_a * mass_b / (mass_a + mass_b);
+  p.m_R = m_R;
   return p;
+}
+
+// Spheres a, b.
+PairParams ref_params(const Material& ma, const Material& mb, double ra, double rb, double mass_a,
+                      double mass_b, const Interaction& in) {
+  return ref_params_star(ma, mb, ra * rb / (ra + rb), mass_a * mass_b / (mass_a + mass_b),
+                         2.0 * mass_a * mass_b / (mass_a + mass_b), in);
 }
 
 using RefHist = std::map<std::pair<int, int>, std::pair<ContactHist, LogHist>>;
@@ -179,6 +201,19 @@ void compare(const Simulation& sim, const RefBed& bed, const EnergyAcc& acc, Com
   out.ref.d_rolling = bed.d_rolling;
 }
 
+// Agreement to round-off amplified by the collisions: positions 1e-12 m, velocities and spins
+// 1e-9 of the largest, every dissipation channel 1e-9 relative.
+double rel(double a, double b) { return std::fabs(a - b) / std::max(std::fabs(b), 1e-300); }
+void expect_agreement(const Compared& o) {
+  EXPECT_LT(o.max_dx, 1e-12);
+  EXPECT_LT(o.max_dv, 1e-9 * o.vscale);
+  EXPECT_LT(o.max_dw, 1e-9 * o.wscale);
+  EXPECT_LT(rel(o.eng.d_normal, o.ref.d_normal), 1e-9) << o.eng.d_normal << " vs " << o.ref.d_normal;
+  EXPECT_LT(rel(o.eng.d_tangential, o.ref.d_tangential), 1e-9) << o.eng.d_tangential << " vs " << o.ref.d_tangential;
+  EXPECT_LT(rel(o.eng.d_sliding, o.ref.d_sliding), 1e-9) << o.eng.d_sliding << " vs " << o.ref.d_sliding;
+  EXPECT_LT(rel(o.eng.d_rolling, o.ref.d_rolling), 1e-9) << o.eng.d_rolling << " vs " << o.ref.d_rolling;
+}
+
 struct Outcome : Compared {
   std::size_t touching_eng = 0, touching_ref = 0, contacts_seen = 0, sliding_seen = 0;
   std::size_t partitions = 0;  // distinct row partitions seen (at the ends of 10-step chunks)
@@ -187,18 +222,10 @@ struct Outcome : Compared {
 
 template <bool Clip>
 Outcome run_cluster(int threads, int steps, Balance balance, const std::vector<double>& shares) {
-  Scene s;
-  s.balance = balance;
-  s.materials.push_back({"glass", 1e7, 0.3, 2500});
-  s.materials.push_back({"alumina", 2e7, 0.25, 4000});
   const Interaction in{0.7, 0.5, 0.02};
-  s.set_interaction(0, 0, in);
-  s.set_interaction(0, 1, in);
-  s.set_interaction(1, 1, in);
   // Feed beads of 1 mm and media of 2.5 mm radius (ratio 2.5: the list's large-particle rows).
-  s.species.push_back({"feed", 0, Role::Feed, 0.001, 0});
-  s.species.push_back({"media", 1, Role::Media, 0.0025, 0});
-  s.effects.tangential = s.effects.rolling = s.effects.impact_log = true;
+  Scene s = two_species_scene({"glass", 1e7, 0.3, 2500}, {"alumina", 2e7, 0.25, 4000}, in, 0.001, 0.0025);
+  s.balance = balance;
   s.effects.gravity = false;
   s.attraction = Clip ? Attraction::Clip : Attraction::Allow;
   s.dt = 2e-6;
@@ -275,14 +302,7 @@ void check(int threads, Balance balance = Balance::Work, const std::vector<doubl
     EXPECT_LT(std::fabs(o.last_split[1] / n - shares[0]), 0.15) << "first thread's rows " << o.last_split[1];
   }
   EXPECT_EQ(o.touching_eng, o.touching_ref);
-  EXPECT_LT(o.max_dx, 1e-12);
-  EXPECT_LT(o.max_dv, 1e-9 * o.vscale);
-  EXPECT_LT(o.max_dw, 1e-9 * o.wscale);
-  auto rel = [](double a, double b) { return std::fabs(a - b) / std::max(std::fabs(b), 1e-300); };
-  EXPECT_LT(rel(o.eng.d_normal, o.ref.d_normal), 1e-9) << o.eng.d_normal << " vs " << o.ref.d_normal;
-  EXPECT_LT(rel(o.eng.d_tangential, o.ref.d_tangential), 1e-9) << o.eng.d_tangential << " vs " << o.ref.d_tangential;
-  EXPECT_LT(rel(o.eng.d_sliding, o.ref.d_sliding), 1e-9) << o.eng.d_sliding << " vs " << o.ref.d_sliding;
-  EXPECT_LT(rel(o.eng.d_rolling, o.ref.d_rolling), 1e-9) << o.eng.d_rolling << " vs " << o.ref.d_rolling;
+  expect_agreement(o);
   EXPECT_GT(o.ref.d_normal, 0);
   EXPECT_GT(o.ref.d_sliding, 0);
   EXPECT_GT(o.ref.d_rolling, 0);
@@ -322,23 +342,10 @@ TEST(Kernel, PairLoopEqualsBruteForceWithMeasuredOrSkewedBalance) {
 // to round-off amplified by the collisions, as for the pair loop.
 namespace {
 
+// Sphere a against a wall of material mw (infinite radius and mass: R* = R_a, m* = m_a).
 PairParams ref_wall_params(const Material& ma, const Material& mw, double ra, double mass_a,
                            const Interaction& in) {
-  const double pi = std::numbers::pi;
-  const double estar = 1.0 / ((1 - ma.poisson * ma.poisson) / (2 * ma.shear_modulus * (1 + ma.poisson)) +
-                              (1 - mw.poisson * mw.poisson) / (2 * mw.shear_modulus * (1 + mw.poisson)));
-  const double gstar = 1.0 / ((2 - ma.poisson) / ma.shear_modulus + (2 - mw.poisson) / mw.shear_modulus);
-  const double le = std::log(in.restitution);
-  const double beta = le / std::sqrt(le * le + pi * pi);
-  PairParams p;
-  p.kn = 4.0 / 3.0 * estar * std::sqrt(ra);
-  p.cn = -2.0 * std::sqrt(5.0 / 6.0) * beta * std::sqrt(2.0 * estar * std::sqrt(ra) * mass_a);
-  p.kt = 8.0 * gstar * std::sqrt(ra);
-  p.ct = -2.0 * std::sqrt(5.0 / 6.0) * beta * std::sqrt(8.0 * gstar * std::sqrt(ra) * mass_a);
-  p.mu_s = in.sliding_friction;
-  p.mu_r = in.rolling_friction;
-  p.m_R = 2.0 * mass_a;
-  return p;
+  return ref_params_star(ma, mw, ra, mass_a, 2.0 * mass_a, in);
 }
 
 struct WallOutcome : Compared {
@@ -347,16 +354,8 @@ struct WallOutcome : Compared {
 };
 
 WallOutcome run_drum(int threads, int steps) {
-  Scene s;
-  s.materials.push_back({"glass", 1e7, 0.3, 2500});
-  s.materials.push_back({"steel", 3e7, 0.28, 7800});
   const Interaction in{0.7, 0.5, 0.02};
-  s.set_interaction(0, 0, in);
-  s.set_interaction(0, 1, in);
-  s.set_interaction(1, 1, in);
-  s.species.push_back({"feed", 0, Role::Feed, 0.001, 0});
-  s.species.push_back({"media", 1, Role::Media, 0.002, 0});
-  s.effects.tangential = s.effects.rolling = s.effects.impact_log = true;
+  Scene s = two_species_scene({"glass", 1e7, 0.3, 2500}, {"steel", 3e7, 0.28, 7800}, in, 0.001, 0.002);
   s.effects.gravity = true;
   s.mill.enabled = true;
   s.mill.radius = 0.012;
@@ -481,16 +480,9 @@ TEST(Kernel, MillWallsEqualBruteForce) {
     EXPECT_GT(o.wall_contacts, 60u);
     EXPECT_GT(o.wall_sliding, 100u);
     EXPECT_GE(o.wall_touching_max, 8u);
-    EXPECT_LT(o.max_dx, 1e-12);
-    EXPECT_LT(o.max_dv, 1e-9 * o.vscale);
-    EXPECT_LT(o.max_dw, 1e-9 * o.wscale);
-    auto rel = [](double a, double b) { return std::fabs(a - b) / std::max(std::fabs(b), 1e-300); };
+    expect_agreement(o);
     EXPECT_LT(rel(o.eng.w_wall, o.ref.w_wall), 1e-9) << o.eng.w_wall << " vs " << o.ref.w_wall;
     EXPECT_LT(rel(o.torque_eng, o.torque_ref), 1e-9) << o.torque_eng << " vs " << o.torque_ref;
-    EXPECT_LT(rel(o.eng.d_normal, o.ref.d_normal), 1e-9) << o.eng.d_normal << " vs " << o.ref.d_normal;
-    EXPECT_LT(rel(o.eng.d_tangential, o.ref.d_tangential), 1e-9) << o.eng.d_tangential << " vs " << o.ref.d_tangential;
-    EXPECT_LT(rel(o.eng.d_sliding, o.ref.d_sliding), 1e-9) << o.eng.d_sliding << " vs " << o.ref.d_sliding;
-    EXPECT_LT(rel(o.eng.d_rolling, o.ref.d_rolling), 1e-9) << o.eng.d_rolling << " vs " << o.ref.d_rolling;
     EXPECT_NE(o.ref.w_wall, 0.0);
     EXPECT_GT(o.ref.d_sliding, 0);
   }
