@@ -489,6 +489,7 @@ Simulation::Simulation(const Scene& scene, int threads) : scene_(scene) {
   troll_.resize(nthreads_);
   phase_.assign(nthreads_, PhaseTimes{});
   pool_.resize(nthreads_);
+  rbp_.resize(nthreads_);
 }
 
 void Simulation::set_threads(int threads) {
@@ -508,6 +509,7 @@ void Simulation::set_threads(int threads) {
   phase_.resize(nthreads_);
   // The pools of the old partition stay until the rebuild has carried their contacts.
   if (pool_.size() < static_cast<std::size_t>(nthreads_)) pool_.resize(nthreads_);
+  rbp_.resize(nthreads_);
   list_valid_ = false;  // rebuild: new partition and buffers (history is carried)
 }
 
@@ -767,64 +769,86 @@ void Simulation::insert_in_box(int s, std::int64_t count, const Vec3& lo, const 
 // ---------------------------------------------------------------------------------------
 // Neighbour list.
 
-bool Simulation::rebuild_prepare() {
+// 1. The rebuild's first pass, thread tid of T: the contacts in progress of its rows (its
+// pool, in list order; the whole list by thread 0 when the thread count changed since the
+// list was built), its pool emptied; the bounding box, finiteness and species of the slots
+// [N tid / T, N (tid + 1) / T).
+void Simulation::rebuild_scan(int tid) {
+  const int T = nthreads_;
   const std::size_t N = pos_.size();
-  if (t_rebuild_ < t_) t_rebuild_ = t_;
-  ++rebuilds_;
   const bool logging = logs_contacts();
-  // 1. Contacts in progress, keyed by the pair of particle ids.
-  carried_.clear();
-  for_each_touching([&](std::size_t i, int k, const ContactHist& h, const LogHist* l) {
-    carried_.push_back({id_[i], id_[nbr_[k]], h, (logging && l) ? *l : LogHist{}});
-  });
-  pool_.resize(nthreads_);
-  for (auto& P : pool_) P.clear();
-  if (N == 0) {
-    row_.assign(1, 0);
-    nbr_.clear();
-    hidx_.clear();
-    row_split_.assign(nthreads_ + 1, 0);
-    part_split_.assign(nthreads_ + 1, 0);
-    list_valid_ = true;
-    return true;
+  RbPart& R = rbp_[tid];
+  R.carried.clear();
+  const bool per_thread = row_split_.size() == static_cast<std::size_t>(T) + 1 &&
+                          pool_.size() == static_cast<std::size_t>(T);
+  auto keep = [&](std::size_t i, int k, const ContactHist& h, const LogHist* l) {
+    R.carried.push_back({id_[i], id_[nbr_[k]], h, (logging && l) ? *l : LogHist{}});
+  };
+  if (per_thread) {
+    // for_each_touching restricted to this thread's rows (its validity test first).
+    if (hidx_.size() == nbr_.size() && row_.size() == static_cast<std::size_t>(row_split_.back()) + 1) {
+      const HistPool& P = pool_[tid];
+      for (int i = row_split_[tid]; i < row_split_[tid + 1]; ++i)
+        for (int k = row_[i]; k < row_[i + 1]; ++k)
+          if (const std::int32_t q = hidx_[k]; q >= 0)
+            keep(static_cast<std::size_t>(i), k, P.h[q], static_cast<std::size_t>(q) < P.l.size() ? &P.l[q] : nullptr);
+    }
+    pool_[tid].clear();
+  } else if (tid == 0) {
+    for_each_touching(keep);
+    for (auto& P : pool_) P.clear();  // resized after the pass (rebuild_team)
   }
-  // 2. Cell grid over the particles' bounding box; cell size from the small particles.
-  Vec3 lo = pos_[0], hi = pos_[0];
-  double rmin = rad_[0];
-  for (std::size_t i = 0; i < N; ++i) {
+  const std::size_t s0 = N * tid / T, s1 = N * (tid + 1) / T;
+  R.present.assign(ns_, 0);
+  R.any = s1 > s0;
+  R.finite = true;
+  if (!R.any) return;
+  Vec3 lo = pos_[s0], hi = pos_[s0];
+  bool finite = true;  // std::min/max skip NaN: test the positions themselves
+  for (std::size_t i = s0; i < s1; ++i) {
     lo.x = std::min(lo.x, pos_[i].x); lo.y = std::min(lo.y, pos_[i].y); lo.z = std::min(lo.z, pos_[i].z);
     hi.x = std::max(hi.x, pos_[i].x); hi.y = std::max(hi.y, pos_[i].y); hi.z = std::max(hi.z, pos_[i].z);
-    rmin = std::min(rmin, rad_[i]);
+    finite &= std::isfinite(pos_[i].x + pos_[i].y + pos_[i].z);
+    R.present[spc_[i]] = 1;
   }
+  R.lo = lo;
+  R.hi = hi;
+  R.finite = finite;
+}
+
+// 2. The cell grid over the particles' bounding box, cell size from the small particles, from
+// the threads' first passes (every thread computes the same). Radii are the species' (the
+// smallest, and the largest of those at most twice the smallest: the "small" particles).
+// False when the positions are not finite or run away (issue 6, dem/state.hpp: the grid
+// would be invalid).
+bool Simulation::rebuild_grid(Grid& g, Vec3& lo) const {
+  Vec3 hi{};
+  bool first = true, finite = true;
+  std::vector<std::uint8_t> present(ns_, 0);
+  for (const RbPart& R : rbp_) {
+    finite &= R.finite;
+    if (!R.any) continue;
+    for (int s = 0; s < ns_; ++s) present[s] |= R.present[s];
+    if (first) {
+      lo = R.lo;
+      hi = R.hi;
+      first = false;
+      continue;
+    }
+    lo.x = std::min(lo.x, R.lo.x); lo.y = std::min(lo.y, R.lo.y); lo.z = std::min(lo.z, R.lo.z);
+    hi.x = std::max(hi.x, R.hi.x); hi.y = std::max(hi.y, R.hi.y); hi.z = std::max(hi.z, R.hi.z);
+  }
+  double rmin = std::numeric_limits<double>::infinity();
+  for (int s = 0; s < ns_; ++s)
+    if (present[s]) rmin = std::min(rmin, scene_.species[s].radius);
   const double rsplit = 2.0 * rmin * (1 + 1e-9);
   double rsmall = 0;
-  for (std::size_t i = 0; i < N; ++i)
-    if (rad_[i] <= rsplit) rsmall = std::max(rsmall, rad_[i]);
+  for (int s = 0; s < ns_; ++s)
+    if (present[s] && scene_.species[s].radius <= rsplit) rsmall = std::max(rsmall, scene_.species[s].radius);
   double h = 2.0 * rsmall + skin_;
-  {
-    // Guard (issue 6, dem/state.hpp): a non-finite or runaway position would make the grid
-    // below invalid. Keep the current list (the positions are garbage anyway); the guard of
-    // the step chunk (find_fault, called by run_mill) stops the run at the chunk's end.
-    const double lim = 1e8 * h;
-    bool finite = true;  // std::min/max above skip NaN: test the positions themselves
-    for (std::size_t i = 0; i < N; ++i) finite &= std::isfinite(pos_[i].x + pos_[i].y + pos_[i].z);
-    if (!finite || !(hi.x - lo.x < lim && hi.y - lo.y < lim && hi.z - lo.z < lim)) {
-      runaway_ = true;
-      if (row_.size() != N + 1 || row_split_.size() != static_cast<std::size_t>(nthreads_) + 1) {
-        row_.assign(N + 1, 0);
-        nbr_.clear();
-        hidx_.clear();
-        row_split_.assign(nthreads_ + 1, static_cast<int>(N));
-        row_split_[0] = 0;
-        part_split_.resize(nthreads_ + 1);
-        for (int q = 0; q <= nthreads_; ++q) part_split_[q] = static_cast<int>(N * q / nthreads_);
-        build_foreign();
-      }
-      xref_ = pos_;
-      list_valid_ = true;
-      return true;
-    }
-  }
+  const double lim = 1e8 * h;
+  if (!finite || !(hi.x - lo.x < lim && hi.y - lo.y < lim && hi.z - lo.z < lim)) return false;
+  const std::size_t N = pos_.size();
   int nx, ny, nz;
   for (;;) {
     nx = static_cast<int>((hi.x - lo.x) / h) + 1;
@@ -833,25 +857,53 @@ bool Simulation::rebuild_prepare() {
     if (static_cast<double>(nx) * ny * nz <= std::max<double>(4096.0, 8.0 * N)) break;
     h *= 1.25;
   }
-  const int ncell = nx * ny * nz;
-  auto cell_coord = [&](double v, double o) { return static_cast<int>((v - o) / h); };
-  cell_of_.resize(N);
-  cell_start_.assign(ncell + 1, 0);
-  for (std::size_t i = 0; i < N; ++i) {
-    const int c = (cell_coord(pos_[i].z, lo.z) * ny + cell_coord(pos_[i].y, lo.y)) * nx +
-                  cell_coord(pos_[i].x, lo.x);
-    cell_of_[i] = c;
-    ++cell_start_[c + 1];
+  g = Grid{h, rsplit, rsmall, nx, ny, nz};
+  return true;
+}
+
+// The guard's list (runaway or non-finite positions): the current list kept if its shape fits,
+// else an empty one; the guard of the step chunk (find_fault, called by run_mill) stops the
+// run at the chunk's end. One thread.
+void Simulation::rebuild_runaway() {
+  const std::size_t N = pos_.size();
+  runaway_ = true;
+  if (row_.size() != N + 1 || row_split_.size() != static_cast<std::size_t>(nthreads_) + 1) {
+    row_.assign(N + 1, 0);
+    nbr_.clear();
+    hidx_.clear();
+    row_split_.assign(nthreads_ + 1, static_cast<int>(N));
+    row_split_[0] = 0;
+    part_split_.resize(nthreads_ + 1);
+    for (int q = 0; q <= nthreads_; ++q) part_split_[q] = static_cast<int>(N * q / nthreads_);
+    build_foreign();
   }
+  xref_ = pos_;
+  list_valid_ = true;
+}
+
+// 3. Re-sort particles by cell (stable: deterministic): the order from the cells of every
+// particle (cell_of_, by the team); the contacts in progress gathered (their slots: each
+// thread copies its own in the permute), the buffers of the permute and the large particles.
+// One thread.
+void Simulation::rebuild_order(const Grid& g) {
+  const std::size_t N = pos_.size();
+  const bool logging = logs_contacts();
+  const int ncell = g.nx * g.ny * g.nz;
+  cell_start_.assign(ncell + 1, 0);
+  for (std::size_t i = 0; i < N; ++i) ++cell_start_[cell_of_[i] + 1];
   for (int c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
-  // 3. Re-sort particles by cell (stable: deterministic): the order here, the permutation of
-  // the arrays by the whole team (rebuild_permute).
   order_.resize(N);
   {
     std::vector<std::int32_t>& fill = carried_start_;  // scratch
     fill.assign(cell_start_.begin(), cell_start_.end() - 1);
     for (std::size_t i = 0; i < N; ++i) order_[fill[cell_of_[i]]++] = static_cast<std::int32_t>(i);
   }
+  std::size_t nc = 0;
+  for (RbPart& R : rbp_) {
+    R.offset = nc;
+    nc += R.carried.size();
+  }
+  carried_.resize(nc);
   for (auto* v : {&pos_s_, &vel_s_, &omg_s_, &frc_s_, &trq_s_}) v->resize(N);
   for (auto* v : {&spc_s_, &id_s_, &cell_s_}) v->resize(N);
   if (nslots_ > 0) {
@@ -864,11 +916,10 @@ bool Simulation::rebuild_prepare() {
   tbase_.resize(nthreads_);
   // The grid and the large particles (indices in the new order), for the list build of every
   // thread.
-  grid_ = Grid{h, rsplit, rsmall, nx, ny, nz};
+  grid_ = g;
   large_.clear();
   for (std::size_t k = 0; k < N; ++k)
-    if (rad_[order_[k]] > rsplit) large_.push_back(static_cast<std::int32_t>(k));
-  return false;
+    if (rad_[order_[k]] > g.rsplit) large_.push_back(static_cast<std::int32_t>(k));
 }
 
 void Simulation::rebuild_permute(int k0, int k1) {
@@ -988,38 +1039,112 @@ void Simulation::build_rows(int i0, int i1, std::vector<std::int32_t>& out) {
   out.resize(n);
 }
 
+namespace {
+// One thread's barrier of a team (the step region's, or the rebuild's own): SpinBarrier, or
+// OpenMP's with OMP_WAIT_POLICY=passive (the same choice for every thread); one thread: none.
+// One object per thread (it holds the thread's sense).
+// The work estimate of the partitions (6, below): per list entry, touching contact, row,
+// entry whose j another thread owns, particle, touching wall contact.
+constexpr double kEntryCost = 1, kContactCost = 20, kRowCost = 4, kRemoteCost = 30, kParticleCost = 4,
+                 kWallCost = 20;
+
+struct TeamBarrier {
+  SpinBarrier& bar;
+  int team;
+  bool passive;
+  int sense;
+  void operator()() {
+    if (team < 2) return;
+    if (passive) {
+#pragma omp barrier
+    } else {
+      bar.wait(team, sense);
+    }
+  }
+};
+}  // namespace
+
 void Simulation::rebuild() {
   // Outside a parallel region (start of a region of steps): a team of its own.
 #pragma omp parallel num_threads(nthreads_)
-  rebuild_team(omp_get_thread_num());
+  {
+    TeamBarrier barrier{bar_, nthreads_, passive_wait_, bar_.sense()};
+    rebuild_team(omp_get_thread_num(), barrier);
+  }
 }
 
-// Rebuild by the whole team (every thread calls it; the orphaned barriers and singles bind to
-// the caller's parallel region). Serial parts: the re-sort (one thread); parallel: the list
-// build, the matching of the contacts in progress and the refill of the history pools, each
-// thread on a contiguous range of rows. The list is the concatenation of the threads' ranges
-// in order, i.e. the same list as one thread builds: the result does not depend on the
-// number of threads that rebuilt it.
-void Simulation::rebuild_team(int tid) {
+// Rebuild by the whole team (every thread calls it, with the team's barrier). Serial parts
+// (thread 0): the counting sort of the cells, the list offsets, the partitions' splits;
+// everything else by every thread on a contiguous range: the first pass over the contacts and
+// positions, the cells, the permute, the list build, the matching of the contacts in progress
+// and the row costs, the foreign lists and the refill of the history pools. The list is the
+// concatenation of the threads' ranges in order, i.e. the same list as one thread builds: the
+// result does not depend on the number of threads that rebuilt it. Returns with thread 0
+// possibly still ending the unmatched contacts: the caller's next barrier orders it.
+template <class B>
+void Simulation::rebuild_team(int tid, B& barrier) {
   const int T = nthreads_;
   const bool logging = logs_contacts();
-#pragma omp single
-  rb_done_ = rebuild_prepare();
-  // (implicit barrier)
-  if (rb_done_) return;
   const std::size_t N = pos_.size();
+  if (tid == 0) {
+    if (t_rebuild_ < t_) t_rebuild_ = t_;
+    ++rebuilds_;
+    cell_of_.resize(N);
+  }
+  rebuild_scan(tid);  // 1.
+  barrier();
+  if (tid == 0) pool_.resize(T);  // the pools of the new partition (read again in 7)
+  if (N == 0) {
+    if (tid == 0) {
+      carried_.clear();
+      row_.assign(1, 0);
+      nbr_.clear();
+      hidx_.clear();
+      row_split_.assign(nthreads_ + 1, 0);
+      part_split_.assign(nthreads_ + 1, 0);
+      list_valid_ = true;
+    }
+    barrier();
+    return;
+  }
+  // 2. The grid (every thread the same), the cell of each of this thread's slots.
+  Grid g;
+  Vec3 lo;
+  if (!rebuild_grid(g, lo)) {
+    if (tid == 0) {
+      carried_.clear();
+      for (const RbPart& R : rbp_) carried_.insert(carried_.end(), R.carried.begin(), R.carried.end());
+      rebuild_runaway();
+    }
+    barrier();
+    return;
+  }
   // Every parallel stage takes rows / slots [N t / T, N (t+1) / T) (close to the partition
   // that comes out of 6).
   const int i0 = static_cast<int>(N * tid / T), i1 = static_cast<int>(N * (tid + 1) / T);
+  {
+    const double h = g.h;
+    const int nx = g.nx, ny = g.ny;
+    auto cell_coord = [&](double v, double o) { return static_cast<int>((v - o) / h); };
+    for (int i = i0; i < i1; ++i)
+      cell_of_[i] = (cell_coord(pos_[i].z, lo.z) * ny + cell_coord(pos_[i].y, lo.y)) * nx +
+                    cell_coord(pos_[i].x, lo.x);
+  }
+  barrier();
+  if (tid == 0) rebuild_order(g);  // 3.
+  barrier();
   rebuild_permute(i0, i1);
-#pragma omp barrier
-#pragma omp single
-  swap_permuted();
+  std::copy(rbp_[tid].carried.begin(), rbp_[tid].carried.end(), carried_.begin() + rbp_[tid].offset);
+  barrier();
+  if (tid == 0) {
+    swap_permuted();
+    partition_particles();  // 6a (the particle split: for the row costs of 5)
+  }
+  barrier();
   // 4. The list, rows [i0, i1) by thread t, into its own buffer.
   build_rows(i0, i1, tnbr_[tid]);
-#pragma omp barrier
-#pragma omp single
-  {
+  barrier();
+  if (tid == 0) {
     std::size_t M = 0;
     for (int q = 0; q < T; ++q) {
       tbase_[q] = static_cast<std::int32_t>(M);
@@ -1040,48 +1165,70 @@ void Simulation::rebuild_team(int tid) {
         carried_slot_[scratch_i_[std::min(carried_[k].id_a, carried_[k].id_b)]++] = static_cast<std::int32_t>(k);
     }
   }
+  barrier();
   {
     // The thread's rows into the global list; 5. match the contacts in progress to their
-    // new list entries: cidx_[k] = index in carried_, or -1.
+    // new list entries: cidx_[k] = index in carried_, or -1; 6b. the rows' costs.
     const std::int32_t base = tbase_[tid];
     std::copy(tnbr_[tid].begin(), tnbr_[tid].end(), nbr_.begin() + base);
     for (int i = i0; i < i1; ++i) row_[i] += base;
-    if (!carried_.empty()) {
-      const std::vector<std::int32_t>& cs = carried_start_;
-      for (int i = i0; i < i1; ++i) {
-        const int k1 = i + 1 < i1 ? row_[i + 1] : base + static_cast<int>(tnbr_[tid].size());
-        for (int k = row_[i]; k < k1; ++k) {
+    const bool matching = !carried_.empty(), costs = T > 1;
+    const std::vector<std::int32_t>& cs = carried_start_;
+    for (int i = i0; i < i1; ++i) {
+      const int k1 = i + 1 < i1 ? row_[i + 1] : base + static_cast<int>(tnbr_[tid].size());
+      int lo_p = 0, hi_p = 0;  // the particle range of row i's owner
+      double c = 0;
+      if (costs) {
+        const auto o = std::upper_bound(part_split_.begin() + 1, part_split_.end(), i);
+        hi_p = *o;
+        lo_p = *(o - 1);
+        c = kRowCost + kEntryCost * (k1 - row_[i]);
+      }
+      for (int k = row_[i]; k < k1; ++k) {
+        if (matching) {
           const int a = id_[i], b = id_[nbr_[k]];
           const int l = std::min(a, b), u = std::max(a, b);
           for (int q = cs[l]; q < cs[l + 1]; ++q) {
-            const Carried& c = carried_[carried_slot_[q]];
-            if (std::max(c.id_a, c.id_b) != u) continue;
+            const Carried& cc = carried_[carried_slot_[q]];
+            if (std::max(cc.id_a, cc.id_b) != u) continue;
             cidx_[k] = carried_slot_[q];
             break;
           }
         }
+        if (costs) {
+          c += cidx_[k] >= 0 ? kContactCost : 0.0;
+          c += (nbr_[k] < lo_p || nbr_[k] >= hi_p) ? kRemoteCost : 0.0;
+        }
       }
+      if (costs) row_cost_[i] = c;
     }
   }
-  // 6. The thread partition, in three parts.
-#pragma omp barrier
-#pragma omp single
-  partition_particles();
-  if (T > 1) partition_row_costs(i0, i1);
-#pragma omp barrier
-#pragma omp single
-  {
-    partition_rows();
+  barrier();
+  if (tid == 0) {
+    partition_rows();  // 6c.
     hidx_.resize(nbr_.size());
   }
-  if (T > 1) build_foreign_of(tid);
+  barrier();
   // 7. Carry the history of the matched contacts into the pools of the new partition, in
   // list order (slot q of thread t's pool: its q-th touching entry). Thread t fills its own
-  // (and marks its other entries not touching).
+  // (and marks its other entries not touching); with it, its foreign list (the other threads'
+  // particles its rows write to: build_foreign_of).
   {
     HistPool& P = pool_[tid];
-    for (int i = row_split_[tid]; i < row_split_[tid + 1]; ++i)
+    const int p0 = part_split_[tid], p1 = part_split_[tid + 1];
+    auto& fl = foreign_[tid];
+    std::vector<std::uint8_t>& seen = fseen_[tid];
+    if (T > 1) {
+      fl.clear();
+      seen.assign(N, 0);
+    }
+    auto add = [&](int j) {
+      if ((j < p0 || j >= p1) && !seen[j]) { seen[j] = 1; fl.push_back(j); }
+    };
+    for (int i = row_split_[tid]; i < row_split_[tid + 1]; ++i) {
+      if (T > 1) add(i);
       for (int k = row_[i]; k < row_[i + 1]; ++k) {
+        if (T > 1) add(nbr_[k]);
         hidx_[k] = -1;
         if (cidx_[k] < 0) continue;
         Carried& c = carried_[cidx_[k]];
@@ -1097,11 +1244,16 @@ void Simulation::rebuild_team(int tid) {
         if (logging) P.l.push_back(c.l);
         c.id_a = -1;  // matched
       }
-  }
-  // Room for the contacts that start before the next rebuild (no allocation in the loop in
-  // the steady state: capacity is kept across rebuilds).
-  {
-    HistPool& P = pool_[tid];
+    }
+    if (T > 1) {
+      std::sort(fl.begin(), fl.end());
+      auto& fs = fsplit_[tid];
+      fs.assign(T + 1, 0);
+      for (int u = 0; u <= T; ++u)
+        fs[u] = static_cast<int>(std::lower_bound(fl.begin(), fl.end(), part_split_[u]) - fl.begin());
+    }
+    // Room for the contacts that start before the next rebuild (no allocation in the loop in
+    // the steady state: capacity is kept across rebuilds).
     const std::size_t want = P.h.size() + P.h.size() / 4 + 64;
     P.h.reserve(want);
     if (logging) P.l.reserve(want);
@@ -1109,9 +1261,8 @@ void Simulation::rebuild_team(int tid) {
   }
   // Reference positions of the displacement test, for this thread's particles.
   std::copy(pos_.begin() + part_split_[tid], pos_.begin() + part_split_[tid + 1], xref_.begin() + part_split_[tid]);
-#pragma omp barrier
-#pragma omp single
-  {
+  barrier();
+  if (tid == 0) {
     if (!carried_.empty()) end_unmatched(logging);
     list_valid_ = true;
   }
@@ -1125,11 +1276,10 @@ void Simulation::rebuild_team(int tid) {
 // loop ~1.5x as long as thread 1's at an equal estimate without this term). The particle
 // split is made first; a row's owner for the remote test is the owner of its particle.
 // Deterministic: it depends on the state only, not on timings. In three parts for the team
-// (rebuild_team): the particle split (one thread), the row costs (every thread, its range),
-// the row split and buffers (one thread).
+// (rebuild_team): the particle split (one thread, after the permute), the row costs (every
+// thread, its range, in the matching pass; the weights k*Cost are above rebuild_team), the
+// row split and buffers (one thread).
 namespace {
-constexpr double kEntryCost = 1, kContactCost = 20, kRowCost = 4, kRemoteCost = 30, kParticleCost = 4,
-                 kWallCost = 20;
 // out[t] = first index of part t (t = 1 .. T-1) for the prefix sums of cost(i), i < N: equal
 // parts, or (share, Balance::Measured) part t a share[t] of the total. given[t]: the cost of
 // part t.
@@ -1234,19 +1384,6 @@ void Simulation::partition_particles() {
       return kParticleCost + kWallCost * std::popcount(nslots_ > 0 ? wmask_[i] : 0u);
     }, shared ? &share_p_ : nullptr, given_p_);
     row_cost_.resize(N);
-  }
-}
-
-void Simulation::partition_row_costs(int i0, int i1) {
-  for (int i = i0; i < i1; ++i) {
-    const auto o = std::upper_bound(part_split_.begin() + 1, part_split_.end(), i);
-    const int hi = *o, lo = *(o - 1);  // the particle range of i's owner
-    double c = kRowCost + kEntryCost * (row_[i + 1] - row_[i]);
-    for (int k = row_[i]; k < row_[i + 1]; ++k) {
-      c += cidx_[k] >= 0 ? kContactCost : 0.0;
-      c += (nbr_[k] < lo || nbr_[k] >= hi) ? kRemoteCost : 0.0;
-    }
-    row_cost_[i] = c;
   }
 }
 
@@ -1798,17 +1935,9 @@ void Simulation::run_steps(std::int64_t n) {
   {
     const int tid = omp_get_thread_num();
     PhaseTimes& pt = phase_[tid];
-    // The step's barriers (rebuild_team keeps OpenMP's); one thread: none. SpinBarrier, or
-    // OpenMP's with OMP_WAIT_POLICY=passive (the same choice for every thread).
-    int sense = bar_.sense();
-    auto barrier = [&] {
-      if (nthreads_ < 2) return;
-      if (passive_wait_) {
-#pragma omp barrier
-      } else {
-        bar_.wait(nthreads_, sense);
-      }
-    };
+    // The step's barriers (and the rebuild's): SpinBarrier, or OpenMP's with
+    // OMP_WAIT_POLICY=passive.
+    TeamBarrier barrier{bar_, nthreads_, passive_wait_, bar_.sense()};
     double clk = omp_get_wtime();
     // Adds the time since the last mark to a phase.
     auto mark = [&](double& phase) {
@@ -1906,9 +2035,8 @@ void Simulation::run_steps(std::int64_t n) {
       double m = 0;
       for (int q = 0; q < nthreads_; ++q) m = std::max(m, tdisp_[q].v);
       if (m > lim) {
-#pragma omp single
-        t_rebuild_ = t;
-        rebuild_team(tid);
+        if (tid == 0) t_rebuild_ = t;  // read by thread 0 only (rebuild_team, end_unmatched)
+        rebuild_team(tid, barrier);
         p0 = part_split_[tid];
         p1 = part_split_[tid + 1];
         mark(pt.rebuild);

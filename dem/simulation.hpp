@@ -201,13 +201,17 @@ class Simulation {
   template <class F> void wall_forces_mill(const int* cand, int nc, int tid, double t, double om,
                                            EnergyAcc& acc, double& excursion);
   void rebuild();                 // outside a parallel region
-  void rebuild_team(int tid);     // by every thread of the caller's parallel region
-  bool rebuild_prepare();         // one thread: carry, grid, sort order; true if nothing is left to do
+  // By every thread of the caller's parallel region, with its barrier (TeamBarrier).
+  template <class B> void rebuild_team(int tid, B& barrier);
+  struct Grid;
+  void rebuild_scan(int tid);     // every thread: its contacts in progress, its slots' box
+  bool rebuild_grid(Grid& g, Vec3& lo) const;  // every thread: the grid (false: runaway)
+  void rebuild_runaway();         // one thread: the guard's list
+  void rebuild_order(const Grid& g);  // one thread: the sort order and buffers
   void rebuild_permute(int k0, int k1);  // every thread: its slots of the re-sorted arrays
   void swap_permuted();           // one thread, after the permute
   void build_rows(int i0, int i1, std::vector<std::int32_t>& out);
   void partition_particles();     // one thread
-  void partition_row_costs(int i0, int i1);  // every thread: rows [i0, i1)
   void partition_rows();          // one thread
   void end_unmatched(bool logging);
   // rad_, mass_, inertia_, invm_, invi_ from spc_ and the species tables (set_species_constants,
@@ -327,12 +331,21 @@ class Simulation {
   std::vector<std::int32_t> cidx_, carried_slot_;
   std::vector<std::uint32_t> scratch_m_;
   struct Grid { double h = 0, rsplit = 0, rsmall = 0; int nx = 0, ny = 0, nz = 0; };
+  // Per thread: the rebuild's first pass (rebuild_scan): its contacts in progress (and their
+  // offset in carried_), its slots' bounding box, finiteness and species.
+  struct alignas(64) RbPart {
+    std::vector<Carried> carried;
+    std::size_t offset = 0;
+    Vec3 lo, hi;
+    bool any = false, finite = true;
+    std::vector<std::uint8_t> present;
+  };
+  std::vector<RbPart> rbp_;
   Grid grid_;                          // of the rebuild in progress
   std::vector<std::int32_t> large_;    // particles with rad > grid_.rsplit
   struct alignas(64) IdxBuf : std::vector<std::int32_t> {};
   std::vector<IdxBuf> tnbr_;           // per thread: its rows of the list being built
   std::vector<std::int32_t> tbase_;    // per thread: offset of its rows in nbr_
-  bool rb_done_ = false;
   SpinBarrier bar_;  // the step region's barriers
   bool passive_wait_ = false;  // OMP_WAIT_POLICY=passive: OpenMP's barrier instead
   std::vector<ContactHist> scratch_h_;
