@@ -903,7 +903,7 @@ void Simulation::rebuild_order(const Grid& g) {
     R.offset = nc;
     nc += R.carried.size();
   }
-  carried_.resize(nc);
+  carried_.resize(nc);  // pointers to the threads' records (each thread fills its own)
   for (auto* v : {&pos_s_, &vel_s_, &omg_s_, &frc_s_, &trq_s_}) v->resize(N);
   for (auto* v : {&spc_s_, &id_s_, &cell_s_}) v->resize(N);
   if (nslots_ > 0) {
@@ -1113,7 +1113,8 @@ void Simulation::rebuild_team(int tid, B& barrier) {
   if (!rebuild_grid(g, lo)) {
     if (tid == 0) {
       carried_.clear();
-      for (const RbPart& R : rbp_) carried_.insert(carried_.end(), R.carried.begin(), R.carried.end());
+      for (RbPart& R : rbp_)
+        for (Carried& c : R.carried) carried_.push_back(&c);
       rebuild_runaway();
     }
     barrier();
@@ -1134,7 +1135,10 @@ void Simulation::rebuild_team(int tid, B& barrier) {
   if (tid == 0) rebuild_order(g);  // 3.
   barrier();
   rebuild_permute(i0, i1);
-  std::copy(rbp_[tid].carried.begin(), rbp_[tid].carried.end(), carried_.begin() + rbp_[tid].offset);
+  {
+    RbPart& R = rbp_[tid];
+    for (std::size_t u = 0; u < R.carried.size(); ++u) carried_[R.offset + u] = &R.carried[u];
+  }
   barrier();
   if (tid == 0) {
     swap_permuted();
@@ -1152,17 +1156,17 @@ void Simulation::rebuild_team(int tid, B& barrier) {
     }
     nbr_.resize(M);
     row_[N] = static_cast<std::int32_t>(M);
-    cidx_.assign(M, -1);
+    cidx_.resize(M);  // each thread sets its rows' entries (below)
     // Contacts in progress bucketed by the smaller id (for the matching below).
     if (!carried_.empty()) {
       std::vector<std::int32_t>& cs = carried_start_;
       cs.assign(N + 1, 0);
-      for (const auto& c : carried_) ++cs[std::min(c.id_a, c.id_b) + 1];
+      for (const Carried* c : carried_) ++cs[std::min(c->id_a, c->id_b) + 1];
       for (std::size_t i = 0; i < N; ++i) cs[i + 1] += cs[i];
       carried_slot_.resize(carried_.size());
       scratch_i_.assign(cs.begin(), cs.end() - 1);
       for (std::size_t k = 0; k < carried_.size(); ++k)
-        carried_slot_[scratch_i_[std::min(carried_[k].id_a, carried_[k].id_b)]++] = static_cast<std::int32_t>(k);
+        carried_slot_[scratch_i_[std::min(carried_[k]->id_a, carried_[k]->id_b)]++] = static_cast<std::int32_t>(k);
     }
   }
   barrier();
@@ -1171,6 +1175,7 @@ void Simulation::rebuild_team(int tid, B& barrier) {
     // new list entries: cidx_[k] = index in carried_, or -1; 6b. the rows' costs.
     const std::int32_t base = tbase_[tid];
     std::copy(tnbr_[tid].begin(), tnbr_[tid].end(), nbr_.begin() + base);
+    std::fill(cidx_.begin() + base, cidx_.begin() + base + static_cast<std::ptrdiff_t>(tnbr_[tid].size()), -1);
     for (int i = i0; i < i1; ++i) row_[i] += base;
     const bool matching = !carried_.empty(), costs = T > 1;
     const std::vector<std::int32_t>& cs = carried_start_;
@@ -1189,7 +1194,7 @@ void Simulation::rebuild_team(int tid, B& barrier) {
           const int a = id_[i], b = id_[nbr_[k]];
           const int l = std::min(a, b), u = std::max(a, b);
           for (int q = cs[l]; q < cs[l + 1]; ++q) {
-            const Carried& cc = carried_[carried_slot_[q]];
+            const Carried& cc = *carried_[carried_slot_[q]];
             if (std::max(cc.id_a, cc.id_b) != u) continue;
             cidx_[k] = carried_slot_[q];
             break;
@@ -1231,7 +1236,7 @@ void Simulation::rebuild_team(int tid, B& barrier) {
         if (T > 1) add(nbr_[k]);
         hidx_[k] = -1;
         if (cidx_[k] < 0) continue;
-        Carried& c = carried_[cidx_[k]];
+        Carried& c = *carried_[cidx_[k]];
         ContactHist hh = c.h;
         if (c.id_a != id_[i]) {  // orientation flipped: vectors are "on a"
           hh.spring = -hh.spring;
@@ -1443,11 +1448,12 @@ void Simulation::end_unmatched(bool logging) {
   // step): end it here, as the pair loop would have.
   const std::size_t N = pos_.size();
   bool unmatched = false;
-  for (const auto& c : carried_) unmatched |= c.id_a >= 0;
+  for (const Carried* c : carried_) unmatched |= c->id_a >= 0;
   if (!unmatched) return;
   std::vector<std::int32_t> where(N);
   for (std::size_t i = 0; i < N; ++i) where[id_[i]] = static_cast<std::int32_t>(i);
-  for (auto& c : carried_) {
+  for (Carried* cp : carried_) {
+    Carried& c = *cp;
     if (c.id_a < 0) continue;
     const std::size_t i = where[c.id_a], j = where[c.id_b];
     const Vec3 d = pos_[i] - pos_[j];

@@ -323,7 +323,7 @@ class Simulation {
   // Rebuild scratch (kept, no allocation per step).
   std::vector<std::int32_t> cell_of_, cell_start_, order_, carried_start_;
   struct Carried { std::int32_t id_a, id_b; ContactHist h; LogHist l; };
-  std::vector<Carried> carried_;
+  std::vector<Carried*> carried_;  // in list order: the records of rbp_[t].carried, t in order
   std::vector<std::int32_t> scratch_i_;
   // Second buffers of the re-sort (rebuild_permute writes them, swap_permuted swaps them in).
   std::vector<Vec3> pos_s_, vel_s_, omg_s_, frc_s_, trq_s_;
