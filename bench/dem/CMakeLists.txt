@@ -5,3 +5,6 @@ target_link_libraries(dem_mill_bench PRIVATE millsim_dem millsim_io)
 add_executable(dem_barrier_bench barrier_bench.cpp)
 millsim_target_defaults(dem_barrier_bench)
 target_link_libraries(dem_barrier_bench PRIVATE millsim_dem)
+
+add_executable(dem_memory_latency memory_latency.cpp)
+millsim_target_defaults(dem_memory_latency)
