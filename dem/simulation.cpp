@@ -1385,9 +1385,23 @@ void Simulation::partition_particles() {
   if (nthreads_ > 1) {
     const bool shared = fixed_shares_ || scene_.balance == Balance::Measured;
     if (!fixed_shares_ && shared) update_shares();
-    split_by_cost(part_split_, nthreads_, N, [&](std::size_t i) {
+    auto cost = [&](std::size_t i) {
       return kParticleCost + kWallCost * std::popcount(nslots_ > 0 ? wmask_[i] : 0u);
-    }, shared ? &share_p_ : nullptr, given_p_);
+    };
+    split_by_cost(part_split_, nthreads_, N, cost, shared ? &share_p_ : nullptr, given_p_);
+    // Each part starts at a multiple of 8 particles, so its range of every particle array
+    // starts on a cache line (8 Vec3 = 3 lines; the arrays are aligned): the vectorised loops
+    // over it (part D, wall candidates) then load and store whole lines (from the middle of a
+    // line, most 64-byte accesses straddle two). The work given to each part is recounted.
+    for (int t = 1; t < nthreads_; ++t) {
+      const int b = (part_split_[t] + 4) / 8 * 8;  // the nearest multiple of 8
+      part_split_[t] = std::clamp(b, part_split_[t - 1], static_cast<int>(N));
+    }
+    for (int t = 0; t < nthreads_; ++t) {
+      double w = 0;
+      for (int i = part_split_[t]; i < part_split_[t + 1]; ++i) w += cost(static_cast<std::size_t>(i));
+      given_p_[t] = w;
+    }
     row_cost_.resize(N);
   }
 }

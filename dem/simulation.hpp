@@ -14,6 +14,7 @@
 #include <numbers>
 #include <vector>
 
+#include "dem/aligned.hpp"
 #include "dem/barrier.hpp"
 #include "dem/contact.hpp"
 #include "dem/scene.hpp"
@@ -150,10 +151,10 @@ class Simulation {
 
   // Particle state by index (order changes at each rebuild; use ids to follow one).
   std::size_t size() const { return pos_.size(); }
-  const std::vector<Vec3>& positions() const { return pos_; }
-  const std::vector<Vec3>& velocities() const { return vel_; }
-  const std::vector<Vec3>& angular_velocities() const { return omg_; }
-  const std::vector<double>& radii() const { return rad_; }
+  const AlignedVector<Vec3>& positions() const { return pos_; }
+  const AlignedVector<Vec3>& velocities() const { return vel_; }
+  const AlignedVector<Vec3>& angular_velocities() const { return omg_; }
+  const AlignedVector<double>& radii() const { return rad_; }
   const std::vector<std::int32_t>& species() const { return spc_; }
   const std::vector<std::int32_t>& ids() const { return id_; }
   std::size_t index_of(int id) const;
@@ -257,12 +258,13 @@ class Simulation {
   int n_classes_ = 0;
 
   // Particles (SoA).
-  std::vector<Vec3> pos_, vel_, omg_, frc_, trq_, xref_;
-  std::vector<double> rad_, invm_, invi_, mass_, inertia_, roll_;
+  // The per-particle arrays of the vectorised loops, cache-line aligned (dem/aligned.hpp).
+  AlignedVector<Vec3> pos_, vel_, omg_, frc_, trq_, xref_;
+  AlignedVector<double> rad_, invm_, invi_, mass_, inertia_, roll_;
   std::vector<std::int32_t> spc_, id_;
   std::vector<ContactHist> whist_;   // [i * nslots + slot]
   std::vector<LogHist> wlog_;
-  std::vector<std::uint32_t> wmask_;  // touching wall slots of each particle (bits)
+  AlignedVector<std::uint32_t> wmask_;  // touching wall slots of each particle (bits)
   std::vector<std::vector<int>> wcand_;  // per thread: its wall candidates of the step (run_steps)
 
   // Neighbour list (half, CSR). Contact history is kept only for touching pairs, in a pool
@@ -326,10 +328,10 @@ class Simulation {
   std::vector<Carried*> carried_;  // in list order: the records of rbp_[t].carried, t in order
   std::vector<std::int32_t> scratch_i_;
   // Second buffers of the re-sort (rebuild_permute writes them, swap_permuted swaps them in).
-  std::vector<Vec3> pos_s_, vel_s_, omg_s_, frc_s_, trq_s_;
+  AlignedVector<Vec3> pos_s_, vel_s_, omg_s_, frc_s_, trq_s_;
   std::vector<std::int32_t> spc_s_, id_s_, cell_s_;
   std::vector<std::int32_t> cidx_, carried_slot_;
-  std::vector<std::uint32_t> scratch_m_;
+  AlignedVector<std::uint32_t> scratch_m_;
   struct Grid { double h = 0, rsplit = 0, rsmall = 0; int nx = 0, ny = 0, nz = 0; };
   // Per thread: the rebuild's first pass (rebuild_scan): its contacts in progress (and their
   // offset in carried_), its slots' bounding box, finiteness and species.

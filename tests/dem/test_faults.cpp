@@ -28,7 +28,8 @@ Scene short_drum() {
   return s;
 }
 
-void expect_same_vectors(const std::vector<Vec3>& a, const std::vector<Vec3>& b, const char* what) {
+template <class V>
+void expect_same_vectors(const V& a, const V& b, const char* what) {
   ASSERT_EQ(a.size(), b.size()) << what;
   std::size_t diff = 0;
   for (std::size_t i = 0; i < a.size(); ++i)
