@@ -49,8 +49,9 @@ struct PairParams {
 };
 
 // Per-contact state, stored in arrays aligned with the neighbour list (carried across
-// rebuilds) or per particle and wall slot.
-struct ContactHist {
+// rebuilds) or per particle and wall slot. 128 bytes on a cache-line boundary: each record is
+// two whole lines (unaligned, a third of them spanned three; measured: 3-1.5 +6 %, 5-3 +2 %).
+struct alignas(64) ContactHist {
   Vec3 spring;        // tangential displacement delta_t (Eq. 12)
   Vec3 ftd_prev;      // tangential damping force of the previous step
   Vec3 fts_prev;      // tangential spring (or Coulomb) force of the previous step
@@ -61,6 +62,7 @@ struct ContactHist {
   std::int32_t touching = 0;
   std::int32_t key = -1;  // walls: lifter index of a lifter slot
 };
+static_assert(sizeof(ContactHist) == 128, "ContactHist: two cache lines");
 
 // Impact-log state of a contact (only touched by Log kernels).
 struct LogHist {
