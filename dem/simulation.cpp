@@ -882,9 +882,9 @@ void Simulation::rebuild_runaway() {
 }
 
 // 3. Re-sort particles by cell (stable: deterministic): the order from the cells of every
-// particle (cell_of_, by the team); the contacts in progress gathered (their slots: each
-// thread copies its own in the permute), the buffers of the permute and the large particles.
-// One thread.
+// particle (cell_of_, by the team); the offsets of the threads' contacts in progress in
+// carried_ (each thread points to its own in the permute stage), the buffers of the permute
+// and the large particles. One thread.
 void Simulation::rebuild_order(const Grid& g) {
   const std::size_t N = pos_.size();
   const bool logging = logs_contacts();
@@ -1040,14 +1040,14 @@ void Simulation::build_rows(int i0, int i1, std::vector<std::int32_t>& out) {
 }
 
 namespace {
-// One thread's barrier of a team (the step region's, or the rebuild's own): SpinBarrier, or
-// OpenMP's with OMP_WAIT_POLICY=passive (the same choice for every thread); one thread: none.
-// One object per thread (it holds the thread's sense).
 // The work estimate of the partitions (6, below): per list entry, touching contact, row,
 // entry whose j another thread owns, particle, touching wall contact.
 constexpr double kEntryCost = 1, kContactCost = 20, kRowCost = 4, kRemoteCost = 30, kParticleCost = 4,
                  kWallCost = 20;
 
+// One thread's barrier of a team (the step region's, or the rebuild's own): SpinBarrier, or
+// OpenMP's with OMP_WAIT_POLICY=passive (the same choice for every thread); one thread: none.
+// One object per thread (it holds the thread's sense).
 struct TeamBarrier {
   SpinBarrier& bar;
   int team;
