@@ -785,14 +785,7 @@ void Simulation::rebuild_scan(int tid) {
     R.carried.push_back({id_[i], id_[nbr_[k]], h, (logging && l) ? *l : LogHist{}});
   };
   if (per_thread) {
-    // for_each_touching restricted to this thread's rows (its validity test first).
-    if (hidx_.size() == nbr_.size() && row_.size() == static_cast<std::size_t>(row_split_.back()) + 1) {
-      const HistPool& P = pool_[tid];
-      for (int i = row_split_[tid]; i < row_split_[tid + 1]; ++i)
-        for (int k = row_[i]; k < row_[i + 1]; ++k)
-          if (const std::int32_t q = hidx_[k]; q >= 0)
-            keep(static_cast<std::size_t>(i), k, P.h[q], static_cast<std::size_t>(q) < P.l.size() ? &P.l[q] : nullptr);
-    }
+    for_each_touching(keep, static_cast<std::size_t>(tid), static_cast<std::size_t>(tid) + 1);
     pool_[tid].clear();
   } else if (tid == 0) {
     for_each_touching(keep);
@@ -1112,9 +1105,7 @@ void Simulation::rebuild_team(int tid, B& barrier) {
   Vec3 lo;
   if (!rebuild_grid(g, lo)) {
     if (tid == 0) {
-      carried_.clear();
-      for (RbPart& R : rbp_)
-        for (Carried& c : R.carried) carried_.push_back(&c);
+      carried_.clear();  // not matched: the list is kept or emptied
       rebuild_runaway();
     }
     barrier();
@@ -1220,20 +1211,11 @@ void Simulation::rebuild_team(int tid, B& barrier) {
   // particles its rows write to: build_foreign_of).
   {
     HistPool& P = pool_[tid];
-    const int p0 = part_split_[tid], p1 = part_split_[tid + 1];
-    auto& fl = foreign_[tid];
-    std::vector<std::uint8_t>& seen = fseen_[tid];
-    if (T > 1) {
-      fl.clear();
-      seen.assign(N, 0);
-    }
-    auto add = [&](int j) {
-      if ((j < p0 || j >= p1) && !seen[j]) { seen[j] = 1; fl.push_back(j); }
-    };
+    if (T > 1) foreign_begin(tid);
     for (int i = row_split_[tid]; i < row_split_[tid + 1]; ++i) {
-      if (T > 1) add(i);
+      if (T > 1) foreign_add(tid, i);
       for (int k = row_[i]; k < row_[i + 1]; ++k) {
-        if (T > 1) add(nbr_[k]);
+        if (T > 1) foreign_add(tid, nbr_[k]);
         hidx_[k] = -1;
         if (cidx_[k] < 0) continue;
         Carried& c = *carried_[cidx_[k]];
@@ -1250,13 +1232,7 @@ void Simulation::rebuild_team(int tid, B& barrier) {
         c.id_a = -1;  // matched
       }
     }
-    if (T > 1) {
-      std::sort(fl.begin(), fl.end());
-      auto& fs = fsplit_[tid];
-      fs.assign(T + 1, 0);
-      for (int u = 0; u <= T; ++u)
-        fs[u] = static_cast<int>(std::lower_bound(fl.begin(), fl.end(), part_split_[u]) - fl.begin());
-    }
+    if (T > 1) foreign_end(tid);
     // Room for the contacts that start before the next rebuild (no allocation in the loop in
     // the steady state: capacity is kept across rebuilds).
     const std::size_t want = P.h.size() + P.h.size() / 4 + 64;
@@ -1286,11 +1262,11 @@ void Simulation::rebuild_team(int tid, B& barrier) {
 // row split and buffers (one thread).
 namespace {
 // out[t] = first index of part t (t = 1 .. T-1) for the prefix sums of cost(i), i < N: equal
-// parts, or (share, Balance::Measured) part t a share[t] of the total. given[t]: the cost of
-// part t.
+// parts, or (share, Balance::Measured) part t a share[t] of the total; with align > 1 each
+// first index moved to the nearest multiple of align. given[t]: the cost of part t.
 template <class Cost>
 void split_by_cost(std::vector<int>& out, int T, std::size_t N, Cost cost, const std::vector<double>* share,
-                   std::vector<double>& given) {
+                   std::vector<double>& given, int align = 1) {
   double total = 0;
   for (std::size_t i = 0; i < N; ++i) total += cost(i);
   double done = 0, at = 0;
@@ -1313,6 +1289,15 @@ void split_by_cost(std::vector<int>& out, int T, std::size_t N, Cost cost, const
     }
   }
   given[tt - 1] = total - at;  // the last part that is not empty
+  if (align > 1) {
+    for (int t = 1; t < T; ++t)
+      out[t] = std::clamp((out[t] + align / 2) / align * align, out[t - 1], static_cast<int>(N));
+    for (int t = 0; t < T; ++t) {  // recounted for the moved bounds
+      double w = 0;
+      for (int i = out[t]; i < out[t + 1]; ++i) w += cost(static_cast<std::size_t>(i));
+      given[t] = w;
+    }
+  }
 }
 }  // namespace
 
@@ -1388,20 +1373,11 @@ void Simulation::partition_particles() {
     auto cost = [&](std::size_t i) {
       return kParticleCost + kWallCost * std::popcount(nslots_ > 0 ? wmask_[i] : 0u);
     };
-    split_by_cost(part_split_, nthreads_, N, cost, shared ? &share_p_ : nullptr, given_p_);
     // Each part starts at a multiple of 8 particles, so its range of every particle array
     // starts on a cache line (8 Vec3 = 3 lines; the arrays are aligned): the vectorised loops
     // over it (part D, wall candidates) then load and store whole lines (from the middle of a
-    // line, most 64-byte accesses straddle two). The work given to each part is recounted.
-    for (int t = 1; t < nthreads_; ++t) {
-      const int b = (part_split_[t] + 4) / 8 * 8;  // the nearest multiple of 8
-      part_split_[t] = std::clamp(b, part_split_[t - 1], static_cast<int>(N));
-    }
-    for (int t = 0; t < nthreads_; ++t) {
-      double w = 0;
-      for (int i = part_split_[t]; i < part_split_[t + 1]; ++i) w += cost(static_cast<std::size_t>(i));
-      given_p_[t] = w;
-    }
+    // line, most 64-byte accesses straddle two).
+    split_by_cost(part_split_, nthreads_, N, cost, shared ? &share_p_ : nullptr, given_p_, 8);
     row_cost_.resize(N);
   }
 }
@@ -1432,28 +1408,32 @@ void Simulation::build_foreign() {
 void Simulation::build_foreign_of(int t) {
   const int T = nthreads_;
   const std::size_t N = pos_.size();
-  auto& out = foreign_[t];
-  auto& fs = fsplit_[t];
-  out.clear();
   if (T < 2 || row_split_.size() != static_cast<std::size_t>(T) + 1 ||
       part_split_.size() != static_cast<std::size_t>(T) + 1 || row_.size() != N + 1 ||
       static_cast<std::size_t>(row_split_[T]) != N) {  // no valid list: the next step rebuilds
-    fs.assign(T + 1, 0);
+    foreign_[t].clear();
+    fsplit_[t].assign(T + 1, 0);
     return;
   }
-  std::vector<std::uint8_t>& seen = fseen_[t];
-  const int p0 = part_split_[t], p1 = part_split_[t + 1];
-  seen.assign(N, 0);
-  auto add = [&](int j) {
-    if ((j < p0 || j >= p1) && !seen[j]) { seen[j] = 1; out.push_back(j); }
-  };
+  foreign_begin(t);
   for (int i = row_split_[t]; i < row_split_[t + 1]; ++i) {
-    add(i);
-    for (int k = row_[i]; k < row_[i + 1]; ++k) add(nbr_[k]);
+    foreign_add(t, i);
+    for (int k = row_[i]; k < row_[i + 1]; ++k) foreign_add(t, nbr_[k]);
   }
+  foreign_end(t);
+}
+
+void Simulation::foreign_begin(int t) {
+  foreign_[t].clear();
+  fseen_[t].assign(pos_.size(), 0);
+}
+
+void Simulation::foreign_end(int t) {
+  auto& out = foreign_[t];
+  auto& fs = fsplit_[t];
   std::sort(out.begin(), out.end());
-  fs.assign(T + 1, 0);
-  for (int u = 0; u <= T; ++u)
+  fs.assign(nthreads_ + 1, 0);
+  for (int u = 0; u <= nthreads_; ++u)
     fs[u] = static_cast<int>(std::lower_bound(out.begin(), out.end(), part_split_[u]) - out.begin());
 }
 

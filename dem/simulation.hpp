@@ -225,11 +225,12 @@ class Simulation {
   // Calls f(i, k, history, log history or nullptr) for every touching list entry, in list
   // order (rows of thread 0's partition first: the same order as the pair loop's entries).
   template <class Fn>
-  void for_each_touching(Fn&& f) const {
+  // Only the rows of threads [t0, t1) of that partition (default: all).
+  void for_each_touching(Fn&& f, std::size_t t0 = 0, std::size_t t1 = SIZE_MAX) const {
     if (hidx_.size() != nbr_.size() || row_split_.empty() ||
         row_.size() != static_cast<std::size_t>(row_split_.back()) + 1)
       return;
-    for (std::size_t t = 0; t + 1 < row_split_.size(); ++t) {
+    for (std::size_t t = t0; t + 1 < row_split_.size() && t < t1; ++t) {
       const HistPool& P = pool_[t];
       for (int i = row_split_[t]; i < row_split_[t + 1]; ++i)
         for (int k = row_[i]; k < row_[i + 1]; ++k)
@@ -303,6 +304,17 @@ class Simulation {
   std::vector<std::vector<int>> fsplit_;
   void build_foreign();           // every thread's entries (one thread)
   void build_foreign_of(int t);   // thread t's entries
+  // Thread t's foreign list in three parts (build_foreign_of, and the rebuild's pool refill,
+  // which walks the same rows): cleared, each row particle and neighbour added, sorted and
+  // split by owner.
+  void foreign_begin(int t);
+  void foreign_add(int t, int j) {
+    if ((j < part_split_[t] || j >= part_split_[t + 1]) && !fseen_[t][j]) {
+      fseen_[t][j] = 1;
+      foreign_[t].push_back(j);
+    }
+  }
+  void foreign_end(int t);
   std::vector<std::vector<std::uint8_t>> fseen_;  // scratch of build_foreign_of, per thread
   std::vector<double> row_cost_;  // scratch of the row partition
   // Balance::Measured: each thread's target share of the particle and row work (sum 1), the
