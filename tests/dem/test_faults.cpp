@@ -159,6 +159,51 @@ TEST(Rebuild, TeamBuildsTheSameListAsOneThread) {
   EXPECT_GT(s1.nbr.size(), b.size());  // a real list (more entries than particles)
 }
 
+// The step loop's AVX-512 integration (blocks of 8 particles, dem/simulation.cpp avx512::
+// part_d2) gives the portable loops' bits: positions, velocities and spins equal after 2000
+// steps of a rotating bed, with rolling resistance on and off, on 1 and 3 threads (3: the
+// parts' ends are not multiples of 8, so the tails take the portable loop). The ledger's
+// rolling dissipation is summed in another order: equal within 1e-12 of itself.
+TEST(Integration, Avx512BlocksGiveThePortableLoopsBits) {
+  for (const bool rolling : {true, false}) {
+    Scene sc = short_drum();
+    sc.effects.rolling = rolling;
+    Simulation b(sc, 1);
+    if (!b.avx512_integration()) {
+      GTEST_SKIP() << "this CPU has no AVX-512";
+    }
+    b.insert_in_mill(sc.seed);
+    b.step(4000);  // fall and settle
+    b.start_rotation(b.time());
+    b.step(2000);
+    SimulationState st;
+    b.export_state(st);
+    ASSERT_GT(b.touching_contacts(), 20u);
+    for (const int th : {1, 3}) {
+      SimulationState out[2];
+      double d_rolling[2] = {0, 0};
+      for (const int vec : {0, 1}) {
+        Simulation c(sc, th);
+        c.import_state(st);
+        c.set_avx512_integration(vec == 1);
+        ASSERT_EQ(c.avx512_integration(), vec == 1);
+        c.step(1000);
+        c.step(1000);  // two calls: the loop's first and last steps take the portable path
+        c.export_state(out[vec]);
+        d_rolling[vec] = c.energy().d_rolling;
+      }
+      SCOPED_TRACE(std::string(rolling ? "rolling" : "no rolling") + ", threads " + std::to_string(th));
+      expect_same_vectors(out[0].pos, out[1].pos, "positions");
+      expect_same_vectors(out[0].vel, out[1].vel, "velocities");
+      expect_same_vectors(out[0].omg, out[1].omg, "spins");
+      if (rolling) {
+        EXPECT_GT(d_rolling[0], 0.0);
+      }
+      EXPECT_NEAR(d_rolling[1], d_rolling[0], 1e-12 * std::abs(d_rolling[0]));
+    }
+  }
+}
+
 // run_mill resumed from a checkpoint taken in each phase (settle, mid spin-up window, sample)
 // gives the uninterrupted run's spectrum, ledger and times exactly.
 TEST(Restart, RunMillResumedFromEachPhaseEqualsUninterrupted) {
