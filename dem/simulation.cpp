@@ -663,6 +663,7 @@ Simulation::Simulation(const Scene& scene, int threads) : scene_(scene) {
   troll_.resize(nthreads_);
   phase_.assign(nthreads_, PhaseTimes{});
   pool_.resize(nthreads_);
+  old_pool_.resize(nthreads_);
   rbp_.resize(nthreads_);
 }
 
@@ -691,6 +692,7 @@ void Simulation::set_threads(int threads) {
   phase_.resize(nthreads_);
   // The pools of the old partition stay until the rebuild has carried their contacts.
   if (pool_.size() < static_cast<std::size_t>(nthreads_)) pool_.resize(nthreads_);
+  if (old_pool_.size() < pool_.size()) old_pool_.resize(pool_.size());
   rbp_.resize(nthreads_);
   list_valid_ = false;  // rebuild: new partition and buffers (history is carried)
 }
@@ -963,15 +965,23 @@ void Simulation::rebuild_scan(int tid) {
   R.carried.clear();
   const bool per_thread = row_split_.size() == static_cast<std::size_t>(T) + 1 &&
                           pool_.size() == static_cast<std::size_t>(T);
+  // The records point into the pools, which are then swapped with old_pool_ (their buffers
+  // stay where they are): the history is copied once, in the refill (7.), from where it lies.
   auto keep = [&](std::size_t i, int k, const ContactHist& h, const LogHist* l) {
-    R.carried.push_back({id_[i], id_[nbr_[k]], h, (logging && l) ? *l : LogHist{}});
+    R.carried.push_back({id_[i], id_[nbr_[k]], const_cast<ContactHist*>(&h),
+                         logging ? const_cast<LogHist*>(l) : nullptr});
   };
   if (per_thread) {
     for_each_touching(keep, static_cast<std::size_t>(tid), static_cast<std::size_t>(tid) + 1);
+    std::swap(pool_[tid], old_pool_[tid]);
     pool_[tid].clear();
   } else if (tid == 0) {
     for_each_touching(keep);
-    for (auto& P : pool_) P.clear();  // resized after the pass (rebuild_team)
+    if (old_pool_.size() < pool_.size()) old_pool_.resize(pool_.size());
+    for (std::size_t q = 0; q < pool_.size(); ++q) {
+      std::swap(pool_[q], old_pool_[q]);
+      pool_[q].clear();  // resized after the pass (rebuild_team)
+    }
   }
   const std::size_t s0 = N * tid / T, s1 = N * (tid + 1) / T;
   R.present.assign(ns_, 0);
@@ -1401,7 +1411,7 @@ void Simulation::rebuild_team(int tid, B& barrier) {
         hidx_[k] = -1;
         if (cidx_[k] < 0) continue;
         Carried& c = *carried_[cidx_[k]];
-        ContactHist hh = c.h;
+        ContactHist hh = *c.h;
         if (c.id_a != id_[i]) {  // orientation flipped: vectors are "on a"
           hh.spring = -hh.spring;
           hh.ftd_prev = -hh.ftd_prev;
@@ -1410,7 +1420,7 @@ void Simulation::rebuild_team(int tid, B& barrier) {
         }
         hidx_[k] = static_cast<std::int32_t>(P.h.size());
         P.h.push_back(hh);
-        if (logging) P.l.push_back(c.l);
+        if (logging) P.l.push_back(c.l ? *c.l : LogHist{});
         c.id_a = -1;  // matched
       }
     }
@@ -1636,17 +1646,20 @@ void Simulation::end_unmatched(bool logging) {
     const Vec3 n = d * (1.0 / norm(d));
     const Vec3 vrel = (vel_[i] - vel_[j]) - cross(rad_[i] * omg_[i] + rad_[j] * omg_[j], n);
     EnergyAcc& acc = acc_[0];
+    LogHist none{};
+    LogHist& l = c.l ? *c.l : none;
+    ContactHist& h = *c.h;
     if (scene_.effects.tangential) {
-      if (logging) end_contact<Flags<true, false, true, false>>(n, vrel, dt_, c.h, &c.l, acc);
-      else end_contact<Flags<true, false, false, false>>(n, vrel, dt_, c.h, nullptr, acc);
+      if (logging) end_contact<Flags<true, false, true, false>>(n, vrel, dt_, h, &l, acc);
+      else end_contact<Flags<true, false, false, false>>(n, vrel, dt_, h, nullptr, acc);
     } else {
-      if (logging) end_contact<Flags<false, false, true, false>>(n, vrel, dt_, c.h, &c.l, acc);
-      else end_contact<Flags<false, false, false, false>>(n, vrel, dt_, c.h, nullptr, acc);
+      if (logging) end_contact<Flags<false, false, true, false>>(n, vrel, dt_, h, &l, acc);
+      else end_contact<Flags<false, false, false, false>>(n, vrel, dt_, h, nullptr, acc);
     }
     const PairParams& p = pp_[spc_[i] * ns_ + spc_[j]];
     if (logging && p.log_type >= 0)
-      tev_[0].push_back({c.l.t_start, t_rebuild_, c.l.ed_n, c.l.ed_t, c.l.e_coll, c.l.f_peak,
-                         c.l.d_peak, c.id_a, c.id_b, static_cast<std::int16_t>(spc_[i]),
+      tev_[0].push_back({l.t_start, t_rebuild_, l.ed_n, l.ed_t, l.e_coll, l.f_peak,
+                         l.d_peak, c.id_a, c.id_b, static_cast<std::int16_t>(spc_[i]),
                          static_cast<std::int16_t>(spc_[j]), static_cast<std::int16_t>(p.log_type)});
   }
 }

@@ -298,6 +298,9 @@ class Simulation {
     void clear() { h.clear(); l.clear(); free.clear(); }
   };
   std::vector<HistPool> pool_;
+  // The pools of the list before the rebuild in progress (rebuild_scan swaps them out of
+  // pool_; the records of the contacts in progress point into them until the refill).
+  std::vector<HistPool> old_pool_;
   std::vector<int> row_split_;      // thread t: rows [row_split_[t], row_split_[t+1])
   std::vector<int> part_split_;     // thread t: particles for per-particle loops
   // Per-thread buffers of pair forces on particles another thread owns (2+ threads): thread t
@@ -341,7 +344,9 @@ class Simulation {
   std::vector<PhaseTimes> phase_;
   // Rebuild scratch (kept, no allocation per step).
   std::vector<std::int32_t> cell_of_, cell_start_, order_, carried_start_;
-  struct Carried { std::int32_t id_a, id_b; ContactHist h; LogHist l; };
+  // A contact in progress at a rebuild: its ids and where its history lies (old_pool_; l:
+  // nullptr when not logging).
+  struct Carried { std::int32_t id_a, id_b; ContactHist* h; LogHist* l; };
   std::vector<Carried*> carried_;  // in list order: the records of rbp_[t].carried, t in order
   std::vector<std::int32_t> scratch_i_;
   // Second buffers of the re-sort (rebuild_permute writes them, swap_permuted swaps them in).
