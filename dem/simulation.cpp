@@ -1034,15 +1034,25 @@ bool Simulation::rebuild_grid(Grid& g, Vec3& lo) const {
   const double lim = 1e8 * h;
   if (!finite || !(hi.x - lo.x < lim && hi.y - lo.y < lim && hi.z - lo.z < lim)) return false;
   const std::size_t N = pos_.size();
+  // The axes by extent, shortest first (ties in x, y, z order): the cell order runs fastest
+  // along the shortest and slowest along the longest. The particles are sorted by cell and the
+  // threads' parts are ranges of that order, so the parts meet across a plane normal to the
+  // longest extent — the smallest cross-section of a box-like bed (in a drum: across the
+  // diameter, not the axis; half the boundary particles of 30-3 whose data both cores touch
+  // every step) — and the slabs of one slow-axis cell are the thinnest (neighbours closest
+  // in index).
+  const double ext[3] = {hi.x - lo.x, hi.y - lo.y, hi.z - lo.z};
+  int ax[3] = {0, 1, 2};
+  std::stable_sort(ax, ax + 3, [&](int a, int b) { return ext[a] < ext[b]; });
   int nx, ny, nz;
   for (;;) {
-    nx = static_cast<int>((hi.x - lo.x) / h) + 1;
-    ny = static_cast<int>((hi.y - lo.y) / h) + 1;
-    nz = static_cast<int>((hi.z - lo.z) / h) + 1;
+    nx = static_cast<int>(ext[ax[0]] / h) + 1;
+    ny = static_cast<int>(ext[ax[1]] / h) + 1;
+    nz = static_cast<int>(ext[ax[2]] / h) + 1;
     if (static_cast<double>(nx) * ny * nz <= std::max<double>(4096.0, 8.0 * N)) break;
     h *= 1.25;
   }
-  g = Grid{h, rsplit, rsmall, nx, ny, nz};
+  g = Grid{h, rsplit, rsmall, nx, ny, nz, {ax[0], ax[1], ax[2]}};
   return true;
 }
 
@@ -1165,8 +1175,9 @@ void Simulation::build_rows(int i0, int i1, std::vector<std::int32_t>& out) {
   // 4. Half list of rows [i0, i1); row_[i] = offset in out (made global by the caller).
   // Small-small pairs: own cell (j > i) + 13 forward cells (all j > i). Pairs with a large
   // particle: in the large particle's row, from a wider cell range; large-large pairs by
-  // brute force. The particles are sorted by cell, x fastest, so the cells x-1 .. x+1 of one
-  // (y, z) are one run of particle indices: the 13 forward cells are 5 runs (own cell's j > i
+  // brute force. The particles are sorted by cell, grid axis x fastest (x y z: the grid's
+  // axes, physical axes Grid::ax), so the cells x-1 .. x+1 of one (y, z) are one run of
+  // particle indices: the 13 forward cells are 5 runs (own cell's j > i
   // with x+1; the three x-neighbours of (y+1, z), (y-1, z+1), (y, z+1), (y+1, z+1)), taken in
   // the order of the cells, and each run is tested in a branch-free loop (as a branch, the
   // distance test was mispredicted on a large share of the candidates).
@@ -1310,9 +1321,12 @@ void Simulation::rebuild_team(int tid, B& barrier) {
     const double h = g.h;
     const int nx = g.nx, ny = g.ny;
     auto cell_coord = [&](double v, double o) { return static_cast<int>((v - o) / h); };
+    auto comp = [](const Vec3& v, int a) { return a == 0 ? v.x : a == 1 ? v.y : v.z; };
+    const int a0 = g.ax[0], a1 = g.ax[1], a2 = g.ax[2];
+    const double o0 = comp(lo, a0), o1 = comp(lo, a1), o2 = comp(lo, a2);
     for (int i = i0; i < i1; ++i)
-      cell_of_[i] = (cell_coord(pos_[i].z, lo.z) * ny + cell_coord(pos_[i].y, lo.y)) * nx +
-                    cell_coord(pos_[i].x, lo.x);
+      cell_of_[i] = (cell_coord(comp(pos_[i], a2), o2) * ny + cell_coord(comp(pos_[i], a1), o1)) * nx +
+                    cell_coord(comp(pos_[i], a0), o0);
   }
   barrier();
   if (tid == 0) rebuild_order(g);  // 3.

@@ -354,7 +354,9 @@ class Simulation {
   std::vector<std::int32_t> spc_s_, id_s_, cell_s_;
   std::vector<std::int32_t> cidx_, carried_slot_;
   AlignedVector<std::uint32_t> scratch_m_;
-  struct Grid { double h = 0, rsplit = 0, rsmall = 0; int nx = 0, ny = 0, nz = 0; };
+  // The cell grid of a rebuild. Its axes 0 (fastest in the cell order) to 2 (slowest) are the
+  // physical axes ax[0..2]: the bed's extents from shortest to longest (rebuild_grid).
+  struct Grid { double h = 0, rsplit = 0, rsmall = 0; int nx = 0, ny = 0, nz = 0; int ax[3] = {0, 1, 2}; };
   // Per thread: the rebuild's first pass (rebuild_scan): its contacts in progress (and their
   // offset in carried_), its slots' bounding box, finiteness and species.
   struct alignas(64) RbPart {
