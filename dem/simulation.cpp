@@ -423,8 +423,8 @@ MILLSIM_PART_D(part_d_n2, false, 2)
 // displacement) run on the interleaved registers as they are, with the per-particle factors
 // (mass, dt/2m) spread to the x y z lanes by one permute per register; only the spin and
 // torque (the rolling resistance needs |w| per particle) and the squared displacement are
-// split. Blocks start at multiples of 8 particles (the partition's alignment) and the caller
-// does the tail with part_d_impl. The rolling ledger's sum is taken per lane over the blocks
+// split. Blocks start where the thread's part starts (a multiple of 8 particles: whole cache
+// lines) and the caller does the tail of fewer than 8 with part_d_impl. The rolling ledger's sum is taken per lane over the blocks
 // (round-off of a diagnostic, as part_d_impl's reduction).
 // GCC 12's intrinsics start some results from _mm512_undefined_pd (a self-initialised
 // variable), which -Wuninitialized reports at every inlined use: silenced for this block only.
@@ -459,6 +459,8 @@ __attribute__((target("avx512f"))) inline Split make_split() {
   s.e2 = _mm512_setr_epi64(5, 5, 6, 6, 6, 7, 7, 7);
   return s;
 }
+// A block of 8 Vec3 is read and written as 24 consecutive doubles.
+static_assert(sizeof(Vec3) == 3 * sizeof(double) && alignof(Vec3) == alignof(double));
 struct V3 { __m512d a0, a1, a2; };  // one block of a Vec3 array, interleaved
 struct S3 { __m512d x, y, z; };     // the same, split
 __attribute__((target("avx512f"))) inline V3 load3(const Vec3* p) {
