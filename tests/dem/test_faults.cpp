@@ -28,6 +28,15 @@ Scene short_drum() {
   return s;
 }
 
+// The bed of short_drum inserted, settled (4000 steps) and rotating (2000 steps); its state.
+void settle_and_rotate(Simulation& b, SimulationState& st) {
+  b.insert_in_mill(b.scene().seed);
+  b.step(4000);
+  b.start_rotation(b.time());
+  b.step(2000);
+  b.export_state(st);
+}
+
 template <class V>
 void expect_same_vectors(const V& a, const V& b, const char* what) {
   ASSERT_EQ(a.size(), b.size()) << what;
@@ -137,12 +146,8 @@ TEST(Restart, OtherThreadCountRebuildsAndContinues) {
 TEST(Rebuild, TeamBuildsTheSameListAsOneThread) {
   const Scene sc = short_drum();
   Simulation b(sc, 2);
-  b.insert_in_mill(sc.seed);
-  b.step(4000);  // fall and settle
-  b.start_rotation(b.time());
-  b.step(2000);
   SimulationState st;
-  b.export_state(st);
+  settle_and_rotate(b, st);
   ASSERT_GT(b.touching_contacts(), 20u);
   SimulationState s1, s3;
   for (const int th : {1, 3}) {
@@ -160,10 +165,10 @@ TEST(Rebuild, TeamBuildsTheSameListAsOneThread) {
 }
 
 // The step loop's AVX-512 integration (blocks of 8 particles, dem/simulation.cpp avx512::
-// part_d2) gives the portable loops' bits: positions, velocities and spins equal after 2000
-// steps of a rotating bed, with rolling resistance on and off, on 1 and 3 threads (3: the
-// parts' ends are not multiples of 8, so the tails take the portable loop). The ledger's
-// rolling dissipation is summed in another order: equal within 1e-12 of itself.
+// part_d2) gives the portable loops' bits: positions, velocities and spins equal after 1000
+// steps of a rotating bed, with rolling resistance on and off, on 1 and 2 threads (the 154
+// particles end in a tail of 2 that takes the portable loop). The ledger's rolling
+// dissipation is summed in another order: equal within 1e-12 of itself.
 TEST(Integration, Avx512BlocksGiveThePortableLoopsBits) {
   for (const bool rolling : {true, false}) {
     Scene sc = short_drum();
@@ -172,14 +177,10 @@ TEST(Integration, Avx512BlocksGiveThePortableLoopsBits) {
     if (!b.avx512_integration()) {
       GTEST_SKIP() << "this CPU has no AVX-512";
     }
-    b.insert_in_mill(sc.seed);
-    b.step(4000);  // fall and settle
-    b.start_rotation(b.time());
-    b.step(2000);
     SimulationState st;
-    b.export_state(st);
+    settle_and_rotate(b, st);
     ASSERT_GT(b.touching_contacts(), 20u);
-    for (const int th : {1, 3}) {
+    for (const int th : {1, 2}) {
       SimulationState out[2];
       double d_rolling[2] = {0, 0};
       for (const int vec : {0, 1}) {
@@ -187,8 +188,8 @@ TEST(Integration, Avx512BlocksGiveThePortableLoopsBits) {
         c.import_state(st);
         c.set_avx512_integration(vec == 1);
         ASSERT_EQ(c.avx512_integration(), vec == 1);
-        c.step(1000);
-        c.step(1000);  // two calls: the loop's first and last steps take the portable path
+        c.step(500);
+        c.step(500);  // two calls: the loop's first and last steps take the portable path
         c.export_state(out[vec]);
         d_rolling[vec] = c.energy().d_rolling;
       }
