@@ -969,6 +969,8 @@ void Simulation::rebuild_scan(int tid) {
                           pool_.size() == static_cast<std::size_t>(T);
   // The records point into the pools, which are then swapped with old_pool_ (their buffers
   // stay where they are): the history is copied once, in the refill (7.), from where it lies.
+  // (for_each_touching is the const walker; the pools are this object's, end_unmatched may
+  // update a record's history and log, hence the casts.)
   auto keep = [&](std::size_t i, int k, const ContactHist& h, const LogHist* l) {
     R.carried.push_back({id_[i], id_[nbr_[k]], const_cast<ContactHist*>(&h),
                          logging ? const_cast<LogHist*>(l) : nullptr});
@@ -1040,9 +1042,10 @@ bool Simulation::rebuild_grid(Grid& g, Vec3& lo) const {
   // along the shortest and slowest along the longest. The particles are sorted by cell and the
   // threads' parts are ranges of that order, so the parts meet across a plane normal to the
   // longest extent — the smallest cross-section of a box-like bed (in a drum: across the
-  // diameter, not the axis; half the boundary particles of 30-3 whose data both cores touch
-  // every step) — and the slabs of one slow-axis cell are the thinnest (neighbours closest
-  // in index).
+  // diameter, not the axis; on 30-3 the reduction of the entries written across the threads
+  // took a quarter of the time) — and the slabs of one slow-axis cell are the thinnest
+  // (neighbours closest in index). Chosen at every rebuild from the current extents: a
+  // function of the state alone (same run for the same thread count, restarts included).
   const double ext[3] = {hi.x - lo.x, hi.y - lo.y, hi.z - lo.z};
   int ax[3] = {0, 1, 2};
   std::stable_sort(ax, ax + 3, [&](int a, int b) { return ext[a] < ext[b]; });
