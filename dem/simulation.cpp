@@ -590,9 +590,7 @@ void append_event_row(std::vector<double>& rows, const ContactEvent& e) {
 Simulation::Simulation(const Scene& scene, int threads) : scene_(scene) {
   validate(scene_);
   dt_ = scene_.time_step();
-#if MILLSIM_HAVE_AVX512_KERNEL
-  avx512_integration_ = __builtin_cpu_supports("avx512f");
-#endif
+  set_avx512_integration(true);  // where the CPU has it
   skin_ = scene_.skin_distance();
   nthreads_ = threads > 0 ? threads : omp_get_max_threads();
   if (nthreads_ < 1) nthreads_ = 1;
