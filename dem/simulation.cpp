@@ -574,6 +574,19 @@ __attribute__((target("avx512f"))) double part_d2(int b0, int b1, Vec3 g, double
   *droll_out += _mm512_reduce_add_pd(droll);
   return _mm512_reduce_max_pd(maxd);
 }
+// Write-intent prefetch of the lines of a particle's position, velocity and angular velocity
+// (PREFETCHW: every CPU with AVX-512 has it). Used at the start of part D for the particles
+// another thread's pair loop has just read: their lines are shared with that core, and the
+// integration's stores to them wait for the other core's copy to be invalidated (on this
+// project's VM a write after a remote read cost 2.9-12 ns a line against 0.7 ns, by the
+// vCPUs' placement); requested here, the invalidations overlap with the walls and the
+// reduction instead of stalling the stores.
+// (An asm statement: the intrinsic, inlined into the generic caller, was dropped.)
+inline void prefetch_for_write(const void* a, const void* b, const void* c) {
+  asm volatile("prefetchw %0" ::"m"(*static_cast<const char*>(a)));
+  asm volatile("prefetchw %0" ::"m"(*static_cast<const char*>(b)));
+  asm volatile("prefetchw %0" ::"m"(*static_cast<const char*>(c)));
+}
 }  // namespace avx512
 #pragma GCC diagnostic pop
 #endif
@@ -1079,6 +1092,13 @@ void Simulation::rebuild_runaway() {
   list_valid_ = true;
 }
 
+namespace {
+// The work estimate of the partitions (6, below): per list entry, touching contact, row,
+// entry whose j another thread owns, particle, touching wall contact.
+constexpr double kEntryCost = 1, kContactCost = 20, kRowCost = 4, kRemoteCost = 30, kParticleCost = 4,
+                 kWallCost = 20;
+}  // namespace
+
 // 3. Re-sort particles by cell (stable: deterministic): the order from the cells of every
 // particle (cell_of_, by the team); the offsets of the threads' contacts in progress in
 // carried_ (each thread points to its own in the permute stage), the buffers of the permute
@@ -1110,6 +1130,7 @@ void Simulation::rebuild_order(const Grid& g) {
     scratch_m_.resize(N);
   }
   row_.resize(N + 1);
+  if (nthreads_ > 1) pcost_.resize(N);
   if (tnbr_.size() != static_cast<std::size_t>(nthreads_)) tnbr_.resize(nthreads_);
   tbase_.resize(nthreads_);
   // The grid and the large particles (indices in the new order), for the list build of every
@@ -1128,6 +1149,7 @@ void Simulation::rebuild_permute(int k0, int k1) {
   // particles it is about to own: the partition follows the list order closely.
   const bool logging = logs_contacts();
   const std::size_t ns = static_cast<std::size_t>(nslots_);
+  const bool costs = nthreads_ > 1;  // the particle costs of the partition (6a)
   for (int k = k0; k < k1; ++k) {
     const std::size_t src = static_cast<std::size_t>(order_[k]);
     pos_s_[k] = pos_[src];
@@ -1145,6 +1167,7 @@ void Simulation::rebuild_permute(int k0, int k1) {
       // touching = 0 (eval_contact starts a new contact from scratch).
       const std::uint32_t mask = wmask_[src];
       scratch_m_[k] = mask;
+      if (costs) pcost_[k] = kParticleCost + kWallCost * (mask ? std::popcount(mask) : 0);
       for (std::size_t q = 0; q < ns; ++q) {
         if (mask & (1u << q)) {
           scratch_h_[k * ns + q] = whist_[src * ns + q];
@@ -1239,11 +1262,6 @@ void Simulation::build_rows(int i0, int i1, std::vector<std::int32_t>& out) {
 }
 
 namespace {
-// The work estimate of the partitions (6, below): per list entry, touching contact, row,
-// entry whose j another thread owns, particle, touching wall contact.
-constexpr double kEntryCost = 1, kContactCost = 20, kRowCost = 4, kRemoteCost = 30, kParticleCost = 4,
-                 kWallCost = 20;
-
 // One thread's barrier of a team (the step region's, or the rebuild's own): SpinBarrier, or
 // OpenMP's with OMP_WAIT_POLICY=passive (the same choice for every thread); one thread: none.
 // One object per thread (it holds the thread's sense).
@@ -1579,9 +1597,10 @@ void Simulation::partition_particles() {
   if (nthreads_ > 1) {
     const bool shared = fixed_shares_ || scene_.balance == Balance::Measured;
     if (!fixed_shares_ && shared) update_shares();
-    auto cost = [&](std::size_t i) {
-      return kParticleCost + kWallCost * std::popcount(nslots_ > 0 ? wmask_[i] : 0u);
-    };
+    // The costs were set in the permute (by every thread, its slots; a popcount there once,
+    // not three times here in one thread: without -mpopcnt it is a library call).
+    const bool walls = nslots_ > 0;
+    auto cost = [&](std::size_t i) { return walls ? pcost_[i] : kParticleCost; };
     // Each part starts at a multiple of 8 particles, so its range of every particle array
     // starts on a cache line (8 Vec3 = 3 lines; the arrays are aligned): the vectorised loops
     // over it (part D, wall candidates) then load and store whole lines (from the middle of a
@@ -1726,6 +1745,23 @@ void Simulation::pair_forces(int tid, double t) {
   HistPool& P = pool_[tid];
   const double dt = dt_;
   const int r0 = row_split_[tid], r1 = row_split_[tid + 1];
+  if (!direct) {
+    // This thread's buffer slots (the other threads' particles its rows write to) are zeroed
+    // here by their writer, not by their owner after it has read them in part D: the owner
+    // then only reads the lines (one transfer between the cores), where reading and then
+    // zeroing took them over and this thread's first write took them back (three). Part D of
+    // the last step is done (the barrier before this phase).
+    const std::int32_t* fl = foreign_[tid].data();
+    for (int q = 0; q < nthreads_; ++q) {
+      if (q == tid) continue;
+      for (int e = fsplit_[tid][q]; e < fsplit_[tid][q + 1]; ++e) {
+        const int j = fl[e];
+        ff[j] = Vec3{};
+        if constexpr (F::tangential) tf[j] = Vec3{};
+        if constexpr (F::rolling) rf[j] = 0.0;
+      }
+    }
+  }
   constexpr int kChunk = 64;
   // Candidates of the batch (list entry, row, squared distance), in list order.
   std::int32_t ck[kBatch], ci[kBatch];
@@ -2171,18 +2207,32 @@ void Simulation::run_steps(std::int64_t n) {
     auto part_d = [&](bool kick, bool next, double tt, double om, double ph) {
       if (nthreads_ > 1) {
         // The other threads' contributions to this thread's particles, in thread order.
+        // First every line requested (the buffers: read; the particles the other threads
+        // read: for write, see prefetch_for_write), so the transfers overlap.
         for (int q = 0; q < nthreads_; ++q) {
           if (q == tid) continue;
           const std::int32_t* fl = foreign_[q].data();
-          Vec3* __restrict fq = fbuf_[q].data();
-          Vec3* __restrict tqb = tbuf_[q].data();
-          double* __restrict rq = rbuf_[q].data();
           for (int e = fsplit_[q][tid]; e < fsplit_[q][tid + 1]; ++e) {
             const int i = fl[e];
-            frc_[i] += fq[i];
-            fq[i] = Vec3{};
-            if constexpr (F::tangential) { trq_[i] += tqb[i]; tqb[i] = Vec3{}; }
-            if constexpr (F::rolling) { roll_[i] += rq[i]; rq[i] = 0.0; }
+            __builtin_prefetch(&fbuf_[q][i]);
+            if constexpr (F::tangential) __builtin_prefetch(&tbuf_[q][i]);
+            if constexpr (F::rolling) __builtin_prefetch(&rbuf_[q][i]);
+#if MILLSIM_HAVE_AVX512_KERNEL
+            if (avx512_integration_) avx512::prefetch_for_write(&pos_[i], &vel_[i], &omg_[i]);
+#endif
+          }
+        }
+        for (int q = 0; q < nthreads_; ++q) {
+          if (q == tid) continue;
+          const std::int32_t* fl = foreign_[q].data();
+          const Vec3* __restrict fq = fbuf_[q].data();
+          const Vec3* __restrict tqb = tbuf_[q].data();
+          const double* __restrict rq = rbuf_[q].data();
+          for (int e = fsplit_[q][tid]; e < fsplit_[q][tid + 1]; ++e) {
+            const int i = fl[e];
+            frc_[i] += fq[i];  // (the writer zeroes its slots: pair_forces)
+            if constexpr (F::tangential) trq_[i] += tqb[i];
+            if constexpr (F::rolling) roll_[i] += rq[i];
           }
         }
         mark(pt.reduce);

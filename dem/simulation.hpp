@@ -325,6 +325,7 @@ class Simulation {
   void foreign_end(int t);
   std::vector<std::vector<std::uint8_t>> fseen_;  // scratch of build_foreign_of, per thread
   std::vector<double> row_cost_;  // scratch of the row partition
+  std::vector<double> pcost_;     // scratch of the particle partition (set in the permute)
   // Balance::Measured: each thread's target share of the particle and row work (sum 1), the
   // estimated work it was given at the last partition, and its busy times then.
   std::vector<double> share_p_, share_r_, given_p_, given_r_, busy_p_at_, busy_r_at_;

@@ -8,3 +8,7 @@ target_link_libraries(dem_barrier_bench PRIVATE millsim_dem)
 
 add_executable(dem_memory_latency memory_latency.cpp)
 millsim_target_defaults(dem_memory_latency)
+
+add_executable(dem_core_to_core core_to_core.cpp)
+millsim_target_defaults(dem_core_to_core)
+target_link_libraries(dem_core_to_core PRIVATE Threads::Threads)
