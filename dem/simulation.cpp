@@ -1094,8 +1094,15 @@ void Simulation::rebuild_runaway() {
 
 namespace {
 // The work estimate of the partitions (6, below): per list entry, touching contact, row,
-// entry whose j another thread owns, particle, touching wall contact.
-constexpr double kEntryCost = 1, kContactCost = 20, kRowCost = 4, kRemoteCost = 30, kParticleCost = 4,
+// entry whose j another thread owns, particle, touching wall contact. kRemoteCost was 30,
+// set when the threads met across the drum's axis; since they meet across its diameter
+// (f0fb7ef) and the writer zeroes its buffer slots (fb214b2) an entry across the threads
+// costs less: alternated block by block in one process (so the threads keep their vCPUs),
+// 2 threads, 10,000 steps, 4 rounds, 30-3 gave 62.4 / 81.7 / 82.8 / 83.5 M for 30 / 15 / 8 /
+// 4 from the benchmark's steady state and 105.6 / 110.3 / 111.0 / 109.7 M from another; 5-3
+// (3000 steps, 3 rounds) 35.6 / 34.9 / 34.4 / 33.9 M and 30.9 / 31.1 / 30.4 / 29.5 M. 15 keeps
+// 30-3's gain and costs 5-3 at most 2 % (docs/performance.md).
+constexpr double kEntryCost = 1, kContactCost = 20, kRowCost = 4, kRemoteCost = 15, kParticleCost = 4,
                  kWallCost = 20;
 }  // namespace
 
@@ -1480,8 +1487,7 @@ void Simulation::rebuild_team(int tid, B& barrier) {
 // by count and touching wall contacts; rows (pair loop) by list entries, touching contacts,
 // and entries whose neighbour j another thread owns (it moved j in this step's part A, so
 // reading j's cache lines is a transfer between the cores: with the half list these sit
-// at the upper edge of each thread's rows, and measured on 30-3 they made thread 0's pair
-// loop ~1.5x as long as thread 1's at an equal estimate without this term). The particle
+// at the upper edge of each thread's rows; the weight: above rebuild_order). The particle
 // split is made first; a row's owner for the remote test is the owner of its particle.
 // Deterministic: it depends on the state only, not on timings. In three parts for the team
 // (rebuild_team): the particle split (one thread, after the permute), the row costs (every
