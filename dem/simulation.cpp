@@ -1169,12 +1169,12 @@ void Simulation::rebuild_permute(int k0, int k1) {
     id_s_[k] = id_[src];
     cell_s_[k] = cell_of_[src];
     set_species_constants(static_cast<std::size_t>(k), sp);
+    const std::uint32_t mask = ns > 0 ? wmask_[src] : 0u;
+    if (costs) pcost_[k] = kParticleCost + kWallCost * (mask ? std::popcount(mask) : 0);
     if (ns > 0) {
       // Wall history: only the touching slots (mask bits) carry data; the others need only
       // touching = 0 (eval_contact starts a new contact from scratch).
-      const std::uint32_t mask = wmask_[src];
       scratch_m_[k] = mask;
-      if (costs) pcost_[k] = kParticleCost + kWallCost * (mask ? std::popcount(mask) : 0);
       for (std::size_t q = 0; q < ns; ++q) {
         if (mask & (1u << q)) {
           scratch_h_[k * ns + q] = whist_[src * ns + q];
@@ -1605,8 +1605,7 @@ void Simulation::partition_particles() {
     if (!fixed_shares_ && shared) update_shares();
     // The costs were set in the permute (by every thread, its slots; a popcount there once,
     // not three times here in one thread: without -mpopcnt it is a library call).
-    const bool walls = nslots_ > 0;
-    auto cost = [&](std::size_t i) { return walls ? pcost_[i] : kParticleCost; };
+    auto cost = [&](std::size_t i) { return pcost_[i]; };
     // Each part starts at a multiple of 8 particles, so its range of every particle array
     // starts on a cache line (8 Vec3 = 3 lines; the arrays are aligned): the vectorised loops
     // over it (part D, wall candidates) then load and store whole lines (from the middle of a

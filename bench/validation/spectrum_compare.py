@@ -11,7 +11,7 @@ Reads /dem/spectrum of two `millsim k` / `millsim dem` / `millsim run` outputs (
 sampling windows). Per feed class and contact type: the impacts per window, mean and standard
 error over the windows, and z = (after - before) / sqrt(se_b^2 + se_a^2). Then per coarse
 energy bin (G log2-bins merged; bins with at least M impacts in the two runs together) the
-same z: its median |z| (about 0.67 for two samples of one distribution) and the share of bins
+same z (the last bins, short of a whole group, are left out): its median |z| (about 0.67 for two samples of one distribution) and the share of bins
 with |z| > 2 (about 5 %). The bins share the runs' slow fluctuations, so their z are
 correlated: read them with the totals' z. Exit status 1 if a total's |z| exceeds 3.
 """
@@ -25,9 +25,18 @@ TYPES = ("feed-feed", "feed-media", "feed-vessel")
 
 
 def load(path, measure):
-    s = h5py.File(path, "r")["dem/spectrum"]
-    n = np.asarray(s["impacts"][()])[:, measure]  # [window][class][type][bin]
-    return n, np.asarray(s["class_size"][()])
+    try:
+        s = h5py.File(path, "r")["dem/spectrum"]
+        n = np.asarray(s["impacts"][()])[:, measure]  # [window][class][type][bin]
+        return n, np.asarray(s["class_size"][()])
+    except (OSError, KeyError) as e:
+        sys.exit("spectrum_compare: %s: cannot read /dem/spectrum/impacts and class_size (%s)" % (path, e))
+
+
+def z_of(mb, sb, ma, sa):
+    """z of the difference of two means with standard errors sb, sa (0 where both are 0)."""
+    den = np.hypot(sb, sa)
+    return (ma - mb) / den if den > 0 else 0.0
 
 
 def mean_se(x):
@@ -59,12 +68,12 @@ def main():
     for c in range(nb.shape[1]):
         for t, name in enumerate(TYPES):
             (mb, sb), (ma, sa) = mean_se(nb[:, c, t].sum(-1)), mean_se(na[:, c, t].sum(-1))
-            z = (ma - mb) / np.hypot(sb, sa) if np.hypot(sb, sa) > 0 else 0.0
+            z = z_of(mb, sb, ma, sa)
             worst = max(worst, abs(z))
             print("  class %d (%.3f mm) %-11s %12.0f +- %-9.0f %12.0f +- %-9.0f z %+.2f"
                   % (c + 1, 1e3 * size_b[c], name, mb, sb, ma, sa, z))
         (mb, sb), (ma, sa) = mean_se(nb[:, c].sum((-1, -2))), mean_se(na[:, c].sum((-1, -2)))
-        z = (ma - mb) / np.hypot(sb, sa)
+        z = z_of(mb, sb, ma, sa)
         worst = max(worst, abs(z))
         print("  class %d all types        %12.0f +- %-9.0f %12.0f +- %-9.0f z %+.2f" % (c + 1, mb, sb, ma, sa, z))
     G = a.group
