@@ -11,9 +11,10 @@ Reads /dem/spectrum of two `millsim k` / `millsim dem` / `millsim run` outputs (
 sampling windows). Per feed class and contact type: the impacts per window, mean and standard
 error over the windows, and z = (after - before) / sqrt(se_b^2 + se_a^2). Then per coarse
 energy bin (G log2-bins merged; bins with at least M impacts in the two runs together) the
-same z (the last bins, short of a whole group, are left out): its median |z| (about 0.67 for two samples of one distribution) and the share of bins
-with |z| > 2 (about 5 %). The bins share the runs' slow fluctuations, so their z are
-correlated: read them with the totals' z. Exit status 1 if a total's |z| exceeds 3.
+same z (the last bins, short of a whole group, are left out): its median |z| (about 0.67
+for two samples of one distribution) and the share of bins with |z| > 2 (about 5 %). The
+bins share the runs' slow fluctuations, so their z are correlated: read them with the
+totals' z. Exit status 1 if a total's |z| exceeds 3.
 """
 import argparse
 import sys
