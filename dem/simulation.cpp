@@ -4,9 +4,9 @@
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #include <immintrin.h>
-#define MILLSIM_HAVE_AVX512_KERNEL 1
+#define MILLSIM_HAVE_X86_KERNELS 1
 #else
-#define MILLSIM_HAVE_AVX512_KERNEL 0
+#define MILLSIM_HAVE_X86_KERNELS 0
 #endif
 
 #include <algorithm>
@@ -412,7 +412,7 @@ MILLSIM_PART_D(part_d_n2, false, 2)
 #undef MILLSIM_PART_D
 #undef MILLSIM_CLONES
 
-#if MILLSIM_HAVE_AVX512_KERNEL
+#if MILLSIM_HAVE_X86_KERNELS
 // Part D, mode 2 (the step loop's common case), for 8 particles a block with AVX-512
 // intrinsics: the same operations on the same operands in the same order as part_d_impl
 // (no fused multiply-add), so the trajectory has the same bits. Why: the Vec3 arrays are
@@ -574,8 +574,146 @@ __attribute__((target("avx512f"))) double part_d2(int b0, int b1, Vec3 g, double
   *droll_out += _mm512_reduce_add_pd(droll);
   return _mm512_reduce_max_pd(maxd);
 }
+}  // namespace avx512
+
+// Part D, mode 2, for 4 particles a block with AVX2 intrinsics: avx512::part_d2 for CPUs with
+// AVX2 but not AVX-512 (AMD Zen 1-3, Intel Haswell to Alder Lake). The same operations on
+// the same operands in the same order as part_d_impl (no fused multiply-add), so the same
+// bits. The compiler's AVX2 clone of part_d_impl split every Vec3 load and store of 4
+// particles with permutes, about 120 shuffles a block (perf annotate on a Zen 3 VM: part_d_r2
+// 31 % of a 1-thread 30-3 step); here the component-wise operations stay on the interleaved
+// registers, the per-particle factors are spread to the x y z lanes by one vpermpd a
+// register, and only the spin and torque (rolling) and the displacement are split (6
+// shuffles a Vec3, 6 to merge). Blocks start where the thread's part starts; the caller does
+// the tail of fewer than 4 with part_d_impl.
+namespace avx2 {
+// A block of 4 Vec3, interleaved: a0 = x0 y0 z0 x1, a1 = y1 z1 x2 y2, a2 = z2 x3 y3 z3.
+struct V3 { __m256d a0, a1, a2; };
+struct S3 { __m256d x, y, z; };  // the same, split
+__attribute__((target("avx2"))) inline V3 load3(const Vec3* p) {
+  const double* d = &p->x;
+  return {_mm256_loadu_pd(d), _mm256_loadu_pd(d + 4), _mm256_loadu_pd(d + 8)};
+}
+__attribute__((target("avx2"))) inline void store3(Vec3* p, const V3& v) {
+  double* d = &p->x;
+  _mm256_storeu_pd(d, v.a0);
+  _mm256_storeu_pd(d + 4, v.a1);
+  _mm256_storeu_pd(d + 8, v.a2);
+}
+// De-interleave: by 128-bit halves m0 = [x0 y0 | x2 y2], m1 = [z0 x1 | z2 x3],
+// m2 = [y1 z1 | y3 z3], then one shufpd per component.
+__attribute__((target("avx2"))) inline S3 split(const V3& v) {
+  const __m256d m0 = _mm256_blend_pd(v.a0, v.a1, 0b1100);
+  const __m256d m1 = _mm256_permute2f128_pd(v.a0, v.a2, 0x21);
+  const __m256d m2 = _mm256_blend_pd(v.a1, v.a2, 0b1100);
+  return {_mm256_shuffle_pd(m0, m1, 0b1010), _mm256_shuffle_pd(m0, m2, 0b0101),
+          _mm256_shuffle_pd(m1, m2, 0b1010)};
+}
+// Its inverse.
+__attribute__((target("avx2"))) inline V3 merge(const S3& v) {
+  const __m256d m0 = _mm256_shuffle_pd(v.x, v.y, 0b0000);  // x0 y0 x2 y2
+  const __m256d m1 = _mm256_shuffle_pd(v.z, v.x, 0b1010);  // z0 x1 z2 x3
+  const __m256d m2 = _mm256_shuffle_pd(v.y, v.z, 0b1111);  // y1 z1 y3 z3
+  return {_mm256_permute2f128_pd(m0, m1, 0x20), _mm256_blend_pd(m2, m0, 0b1100),
+          _mm256_permute2f128_pd(m1, m2, 0x31)};
+}
+// A per-particle value v0..v3 at the x y z lanes of its particle.
+__attribute__((target("avx2"))) inline V3 spread(__m256d v) {
+  return {_mm256_permute4x64_pd(v, 0x40), _mm256_permute4x64_pd(v, 0xA5),
+          _mm256_permute4x64_pd(v, 0xFE)};
+}
+// a + f * b, component-wise (f spread), as Vec3's a += f * b without a fused multiply-add.
+__attribute__((target("avx2"))) inline V3 add_mul(const V3& a, const V3& f, const V3& b) {
+  return {_mm256_add_pd(a.a0, _mm256_mul_pd(b.a0, f.a0)), _mm256_add_pd(a.a1, _mm256_mul_pd(b.a1, f.a1)),
+          _mm256_add_pd(a.a2, _mm256_mul_pd(b.a2, f.a2))};
+}
+
+// Particles [b0, b1), b1 - b0 a multiple of 4.
+template <bool Rolling>
+__attribute__((target("avx2"))) double part_d2(int b0, int b1, Vec3 g, double hdt, double dt,
+                                               IntegArrays A, double* droll_out) {
+  const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0);
+  const __m256d vh = _mm256_set1_pd(hdt), vdt = _mm256_set1_pd(dt);
+  // g at the x y z lanes of the three registers
+  const V3 G{_mm256_setr_pd(g.x, g.y, g.z, g.x), _mm256_setr_pd(g.y, g.z, g.x, g.y),
+             _mm256_setr_pd(g.z, g.x, g.y, g.z)};
+  const V3 dtv{vdt, vdt, vdt};
+  __m256d maxd = zero, droll = zero;
+  for (int b = b0; b < b1; b += 4) {
+    // fr += ms g
+    V3 F = load3(A.fr + b);
+    const V3 M = spread(_mm256_loadu_pd(A.ms + b));
+    F = {_mm256_add_pd(F.a0, _mm256_mul_pd(G.a0, M.a0)), _mm256_add_pd(F.a1, _mm256_mul_pd(G.a1, M.a1)),
+         _mm256_add_pd(F.a2, _mm256_mul_pd(G.a2, M.a2))};
+    const __m256d him = _mm256_mul_pd(vh, _mm256_loadu_pd(A.im + b));  // hdt * im
+    const __m256d hii = _mm256_mul_pd(vh, _mm256_loadu_pd(A.ii + b));  // hdt * ii
+    const V3 HIM = spread(him);
+    if constexpr (Rolling) {
+      S3 w = split(load3(A.om + b));
+      S3 tq = split(load3(A.tr + b));
+      const __m256d rl = _mm256_loadu_pd(A.rl + b);
+      const __m256d wn = _mm256_sqrt_pd(_mm256_add_pd(
+          _mm256_add_pd(_mm256_mul_pd(w.x, w.x), _mm256_mul_pd(w.y, w.y)), _mm256_mul_pd(w.z, w.z)));
+      const __m256d rlpos = _mm256_cmp_pd(rl, zero, _CMP_GT_OQ);
+      const __m256d on = _mm256_and_pd(rlpos, _mm256_cmp_pd(wn, zero, _CMP_GT_OQ));
+      const __m256d iw = _mm256_div_pd(one, _mm256_blendv_pd(one, wn, on));
+      // on ? w iw : +0 (the and keeps the product's bits or clears them to +0)
+      const __m256d whx = _mm256_and_pd(on, _mm256_mul_pd(w.x, iw));
+      const __m256d why = _mm256_and_pd(on, _mm256_mul_pd(w.y, iw));
+      const __m256d whz = _mm256_and_pd(on, _mm256_mul_pd(w.z, iw));
+      tq.x = _mm256_blendv_pd(tq.x, _mm256_sub_pd(tq.x, _mm256_mul_pd(rl, whx)), on);
+      tq.y = _mm256_blendv_pd(tq.y, _mm256_sub_pd(tq.y, _mm256_mul_pd(rl, why)), on);
+      tq.z = _mm256_blendv_pd(tq.z, _mm256_sub_pd(tq.z, _mm256_mul_pd(rl, whz)), on);
+      // the second half kick of the spin, the rolling ledger at the full-step spin
+      w.x = _mm256_add_pd(w.x, _mm256_mul_pd(hii, tq.x));
+      w.y = _mm256_add_pd(w.y, _mm256_mul_pd(hii, tq.y));
+      w.z = _mm256_add_pd(w.z, _mm256_mul_pd(hii, tq.z));
+      const __m256d dotw = _mm256_add_pd(
+          _mm256_add_pd(_mm256_mul_pd(whx, w.x), _mm256_mul_pd(why, w.y)), _mm256_mul_pd(whz, w.z));
+      const __m256d e = _mm256_mul_pd(_mm256_mul_pd(rl, dotw), vdt);
+      droll = _mm256_add_pd(droll, _mm256_and_pd(rlpos, e));
+      // the next step's first half kick of the spin
+      w.x = _mm256_add_pd(w.x, _mm256_mul_pd(hii, tq.x));
+      w.y = _mm256_add_pd(w.y, _mm256_mul_pd(hii, tq.y));
+      w.z = _mm256_add_pd(w.z, _mm256_mul_pd(hii, tq.z));
+      store3(A.om + b, merge(w));
+    } else {
+      V3 w = load3(A.om + b);
+      const V3 tq = load3(A.tr + b);
+      const V3 HII = spread(hii);
+      w = add_mul(w, HII, tq);
+      w = add_mul(w, HII, tq);
+      store3(A.om + b, w);
+    }
+    // the velocity's second and (next step) first half kicks, the drift
+    V3 v = load3(A.ve + b);
+    v = add_mul(v, HIM, F);
+    v = add_mul(v, HIM, F);
+    store3(A.ve + b, v);
+    V3 x = load3(A.po + b);
+    x = add_mul(x, dtv, v);
+    store3(A.po + b, x);
+    // the squared displacement since the list was built
+    const V3 xr = load3(A.xr + b);
+    const S3 d = split(V3{_mm256_sub_pd(x.a0, xr.a0), _mm256_sub_pd(x.a1, xr.a1), _mm256_sub_pd(x.a2, xr.a2)});
+    const __m256d d2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(d.x, d.x), _mm256_mul_pd(d.y, d.y)),
+                                     _mm256_mul_pd(d.z, d.z));
+    maxd = _mm256_max_pd(d2, maxd);  // std::max(maxd, d2): a NaN d2 is dropped, as there
+    // the force slots zeroed for the next step's sums
+    store3(A.fr + b, V3{zero, zero, zero});
+    store3(A.tr + b, V3{zero, zero, zero});
+    _mm256_storeu_pd(A.rl + b, zero);
+  }
+  alignas(32) double r[4], m[4];
+  _mm256_store_pd(r, droll);
+  _mm256_store_pd(m, maxd);
+  *droll_out += (r[0] + r[1]) + (r[2] + r[3]);
+  return std::max(std::max(m[0], m[1]), std::max(m[2], m[3]));
+}
+}  // namespace avx2
+
 // Write-intent prefetch of the lines of a particle's position, velocity and angular velocity
-// (PREFETCHW: every CPU with AVX-512 has it). Used at the start of part D for the particles
+// (PREFETCHW: every CPU with AVX-512 or AMD's AVX2 has it; Intel Haswell decodes it as a no-op). Used at the start of part D for the particles
 // another thread's pair loop has just read: their lines are shared with that core, and the
 // integration's stores to them wait for the other core's copy to be invalidated (on this
 // project's VM a write after a remote read cost 2.9-12 ns a line against 0.7 ns, by the
@@ -587,7 +725,6 @@ inline void prefetch_for_write(const void* a, const void* b, const void* c) {
   asm volatile("prefetchw %0" ::"m"(*static_cast<const char*>(b)));
   asm volatile("prefetchw %0" ::"m"(*static_cast<const char*>(c)));
 }
-}  // namespace avx512
 #pragma GCC diagnostic pop
 #endif
 
@@ -603,7 +740,7 @@ void append_event_row(std::vector<double>& rows, const ContactEvent& e) {
 Simulation::Simulation(const Scene& scene, int threads) : scene_(scene) {
   validate(scene_);
   dt_ = scene_.time_step();
-  set_avx512_integration(true);  // where the CPU has it
+  set_integration_kernel(IntegrationKernel::Avx512);  // the widest the CPU has
   skin_ = scene_.skin_distance();
   nthreads_ = threads > 0 ? threads : omp_get_max_threads();
   if (nthreads_ < 1) nthreads_ = 1;
@@ -680,11 +817,13 @@ Simulation::Simulation(const Scene& scene, int threads) : scene_(scene) {
   rbp_.resize(nthreads_);
 }
 
-void Simulation::set_avx512_integration(bool on) {
-#if MILLSIM_HAVE_AVX512_KERNEL
-  avx512_integration_ = on && __builtin_cpu_supports("avx512f");
+void Simulation::set_integration_kernel(IntegrationKernel k) {
+  integ_kernel_ = IntegrationKernel::Portable;
+#if MILLSIM_HAVE_X86_KERNELS
+  if (k == IntegrationKernel::Avx512 && __builtin_cpu_supports("avx512f")) integ_kernel_ = k;
+  else if (k >= IntegrationKernel::Avx2 && __builtin_cpu_supports("avx2")) integ_kernel_ = IntegrationKernel::Avx2;
 #else
-  (void)on;
+  (void)k;
 #endif
 }
 
@@ -2222,8 +2361,8 @@ void Simulation::run_steps(std::int64_t n) {
             __builtin_prefetch(&fbuf_[q][i]);
             if constexpr (F::tangential) __builtin_prefetch(&tbuf_[q][i]);
             if constexpr (F::rolling) __builtin_prefetch(&rbuf_[q][i]);
-#if MILLSIM_HAVE_AVX512_KERNEL
-            if (avx512_integration_) avx512::prefetch_for_write(&pos_[i], &vel_[i], &omg_[i]);
+#if MILLSIM_HAVE_X86_KERNELS
+            if (integ_kernel_ != IntegrationKernel::Portable) prefetch_for_write(&pos_[i], &vel_[i], &omg_[i]);
 #endif
           }
         }
@@ -2270,12 +2409,18 @@ void Simulation::run_steps(std::int64_t n) {
           F::rolling ? (mode == 2 ? part_d_r2 : mode == 1 ? part_d_r1 : part_d_r0)
                      : (mode == 2 ? part_d_n2 : mode == 1 ? part_d_n1 : part_d_n0);
       double maxd;
-#if MILLSIM_HAVE_AVX512_KERNEL
-      if (mode == 2 && avx512_integration_) {
+#if MILLSIM_HAVE_X86_KERNELS
+      if (mode == 2 && integ_kernel_ == IntegrationKernel::Avx512) {
         // Blocks of 8 with the AVX-512 kernel (the same bits), the tail with the loop.
         const int b1 = p0 + (p1 - p0) / 8 * 8;
         maxd = F::rolling ? avx512::part_d2<true>(p0, b1, g, hdt, dt, arrays(), &droll)
                           : avx512::part_d2<false>(p0, b1, g, hdt, dt, arrays(), &droll);
+        maxd = std::max(maxd, fn(b1, p1, g, hdt, dt, arrays(), &droll));
+      } else if (mode == 2 && integ_kernel_ == IntegrationKernel::Avx2) {
+        // Blocks of 4 with the AVX2 kernel (the same bits), the tail with the loop.
+        const int b1 = p0 + (p1 - p0) / 4 * 4;
+        maxd = F::rolling ? avx2::part_d2<true>(p0, b1, g, hdt, dt, arrays(), &droll)
+                          : avx2::part_d2<false>(p0, b1, g, hdt, dt, arrays(), &droll);
         maxd = std::max(maxd, fn(b1, p1, g, hdt, dt, arrays(), &droll));
       } else
 #endif

@@ -173,11 +173,13 @@ class Simulation {
   // Change the thread count (the next step rebuilds the list and its partition).
   void set_threads(int threads);
   const Scene& scene() const { return scene_; }
-  // The step loop's integration in AVX-512 blocks of 8 particles where the CPU has AVX-512
-  // (on by default there; the same bits as the portable loops, which tests check) or the
-  // portable loops only (off). set_avx512_integration(true) on a CPU without it does nothing.
-  void set_avx512_integration(bool on);
-  bool avx512_integration() const { return avx512_integration_; }
+  // The step loop's integration kernel: blocks of 8 particles with AVX-512 intrinsics, of 4
+  // with AVX2, or the portable (compiler-vectorised) loops only. All give the same bits
+  // (tests/dem/test_faults.cpp). The default is the widest the CPU has;
+  // set_integration_kernel(k) takes k, or the widest the CPU has below it.
+  enum class IntegrationKernel { Portable = 0, Avx2 = 1, Avx512 = 2 };
+  void set_integration_kernel(IntegrationKernel k);
+  IntegrationKernel integration_kernel() const { return integ_kernel_; }
   // Feed class of species s (-1: media).
   int feed_class(int s) const { return feed_class_[s]; }
   int n_feed_classes() const { return n_classes_; }
@@ -378,7 +380,7 @@ class Simulation {
   std::vector<ContactHist> scratch_h_;
   std::vector<LogHist> scratch_l_;
 
-  bool avx512_integration_ = false;  // set_avx512_integration
+  IntegrationKernel integ_kernel_ = IntegrationKernel::Portable;  // set_integration_kernel
   bool forces_valid_ = false, list_valid_ = false;
   double t_rebuild_ = 0;  // time of the step a rebuild happens in
   bool rotating_ = false;

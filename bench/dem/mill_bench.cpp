@@ -1,11 +1,13 @@
 // Throughput of the DEM engine on a Kotake mill (science.md §5) from a spun-up state:
 //   dem_mill_bench CASE STEPS REPEATS [off=EFFECT ...] [balance=measured] [skin=M[,M...]] [threads=N[,N...]]
+//                  [integration=portable|avx2|avx512]
 // CASE: 30-3 | 20-3 | 10-3 | 5-3 | 30-6 | 3-1.5 | 3-1.5q (3-1.5 in a quarter of the drum's length). One simulation is prepared (insert, settle
 // PREP_SETTLE s, rotate PREP_SPIN s; defaults 0.3 and 0.5) and its state exported; every
 // timed block then starts from that same state (import_state), so repeats, thread counts,
 // skins and effect settings all time the same stretch of the same bed. Order: for each
 // repeat, for each skin, for each thread count (default 1,2). Impact logging is on unless
-// off=impact_log. BENCH_ONE_THREAD=1 is threads=1. PREP_CACHE=FILE keeps the prepared state
+// off=impact_log. integration=: the step loop's integration kernel (default: the widest the
+// CPU has; Simulation::set_integration_kernel). BENCH_ONE_THREAD=1 is threads=1. PREP_CACHE=FILE keeps the prepared state
 // in FILE (an HDF5 checkpoint, apps/checkpoint.hpp): written after preparing, read instead of
 // preparing when it exists for the same case and prep times (for profiling sessions).
 // Prints particle-steps per second per block (wall clock, and per CPU second), the phase
@@ -80,8 +82,19 @@ int main(int argc, char** argv) {
   std::vector<double> skins{0.0};  // 0: the scene's default rule
   std::vector<double> threads{1, 2};
   if (env("BENCH_ONE_THREAD", 0) != 0) threads = {1};
+  using Kernel = Simulation::IntegrationKernel;
+  Kernel kernel = Kernel::Avx512;
   for (int a = 4; a < argc; ++a) {
     const std::string off = argv[a];
+    if (off.rfind("integration=", 0) == 0) {
+      const std::string k = off.substr(12);
+      if (k == "portable") kernel = Kernel::Portable;
+      else if (k == "avx2") kernel = Kernel::Avx2;
+      else if (k == "avx512") kernel = Kernel::Avx512;
+      else { std::fprintf(stderr, "unknown integration kernel %s (portable, avx2, avx512)\n", k.c_str()); return 2; }
+      offs += " " + off;
+      continue;
+    }
     if (off == "off=tangential") s.effects.tangential = false;
     else if (off == "off=rolling") s.effects.rolling = false;
     else if (off == "off=impact_log") s.effects.impact_log = false;
@@ -150,6 +163,11 @@ int main(int argc, char** argv) {
         Simulation sim(sc, th);
         Spectrum sp = spec;
         sim.import_state(prepared, &sp);
+        sim.set_integration_kernel(kernel);
+        if (sim.integration_kernel() != kernel) {
+          std::fprintf(stderr, "this CPU has not the integration kernel asked for\n");
+          return 2;
+        }
         sim.set_threads(th);  // new partition: the list is rebuilt with this scene's skin
         sim.step(1);          // ... outside the timing
         sim.reset_phase_times();

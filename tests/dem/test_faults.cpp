@@ -164,44 +164,56 @@ TEST(Rebuild, TeamBuildsTheSameListAsOneThread) {
   EXPECT_GT(s1.nbr.size(), b.size());  // a real list (more entries than particles)
 }
 
-// The step loop's AVX-512 integration (blocks of 8 particles, dem/simulation.cpp avx512::
-// part_d2) gives the portable loops' bits: positions, velocities and spins equal after 1000
-// steps of a rotating bed, with rolling resistance on and off, on 1 and 2 threads (the 154
-// particles end in a tail of 2 that takes the portable loop). The ledger's rolling
-// dissipation is summed in another order: equal within 1e-12 of itself.
-TEST(Integration, Avx512BlocksGiveThePortableLoopsBits) {
-  for (const bool rolling : {true, false}) {
-    Scene sc = short_drum();
-    sc.effects.rolling = rolling;
-    Simulation b(sc, 1);
-    if (!b.avx512_integration()) {
-      GTEST_SKIP() << "this CPU has no AVX-512";
+// The step loop's vector integration kernels (dem/simulation.cpp: avx512::part_d2, blocks of 8
+// particles; avx2::part_d2, blocks of 4) give the portable loops' bits: positions, velocities
+// and spins equal after 1000 steps of a rotating bed, with rolling resistance on and off, on
+// 1 and 2 threads (the 154 particles end in a tail of 2 that takes the portable loop). The
+// ledger's rolling dissipation is summed in another order: equal within 1e-12 of itself.
+// Every kernel the CPU has is checked; none: skipped.
+TEST(Integration, VectorKernelsGiveThePortableLoopsBits) {
+  using K = Simulation::IntegrationKernel;
+  int checked = 0;
+  for (const K kernel : {K::Avx2, K::Avx512}) {
+    {
+      Simulation probe(short_drum(), 1);
+      probe.set_integration_kernel(kernel);
+      if (probe.integration_kernel() != kernel) continue;  // not on this CPU
     }
-    SimulationState st;
-    settle_and_rotate(b, st);
-    ASSERT_GT(b.touching_contacts(), 20u);
-    for (const int th : {1, 2}) {
-      SimulationState out[2];
-      double d_rolling[2] = {0, 0};
-      for (const int vec : {0, 1}) {
-        Simulation c(sc, th);
-        c.import_state(st);
-        c.set_avx512_integration(vec == 1);
-        ASSERT_EQ(c.avx512_integration(), vec == 1);
-        c.step(500);
-        c.step(500);  // two calls: the loop's first and last steps take the portable path
-        c.export_state(out[vec]);
-        d_rolling[vec] = c.energy().d_rolling;
+    ++checked;
+    for (const bool rolling : {true, false}) {
+      Scene sc = short_drum();
+      sc.effects.rolling = rolling;
+      Simulation b(sc, 1);
+      SimulationState st;
+      settle_and_rotate(b, st);
+      ASSERT_GT(b.touching_contacts(), 20u);
+      for (const int th : {1, 2}) {
+        SimulationState out[2];
+        double d_rolling[2] = {0, 0};
+        for (const int vec : {0, 1}) {
+          Simulation c(sc, th);
+          c.import_state(st);
+          c.set_integration_kernel(vec == 1 ? kernel : K::Portable);
+          ASSERT_EQ(c.integration_kernel(), vec == 1 ? kernel : K::Portable);
+          c.step(500);
+          c.step(500);  // two calls: the loop's first and last steps take the portable path
+          c.export_state(out[vec]);
+          d_rolling[vec] = c.energy().d_rolling;
+        }
+        SCOPED_TRACE(std::string(kernel == K::Avx2 ? "AVX2" : "AVX-512") + ", " +
+                     (rolling ? "rolling" : "no rolling") + ", threads " + std::to_string(th));
+        expect_same_vectors(out[0].pos, out[1].pos, "positions");
+        expect_same_vectors(out[0].vel, out[1].vel, "velocities");
+        expect_same_vectors(out[0].omg, out[1].omg, "spins");
+        if (rolling) {
+          EXPECT_GT(d_rolling[0], 0.0);
+        }
+        EXPECT_NEAR(d_rolling[1], d_rolling[0], 1e-12 * std::abs(d_rolling[0]));
       }
-      SCOPED_TRACE(std::string(rolling ? "rolling" : "no rolling") + ", threads " + std::to_string(th));
-      expect_same_vectors(out[0].pos, out[1].pos, "positions");
-      expect_same_vectors(out[0].vel, out[1].vel, "velocities");
-      expect_same_vectors(out[0].omg, out[1].omg, "spins");
-      if (rolling) {
-        EXPECT_GT(d_rolling[0], 0.0);
-      }
-      EXPECT_NEAR(d_rolling[1], d_rolling[0], 1e-12 * std::abs(d_rolling[0]));
     }
+  }
+  if (checked == 0) {
+    GTEST_SKIP() << "this CPU has neither AVX2 nor AVX-512";
   }
 }
 
