@@ -22,6 +22,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -83,7 +84,7 @@ int main(int argc, char** argv) {
   std::vector<double> threads{1, 2};
   if (env("BENCH_ONE_THREAD", 0) != 0) threads = {1};
   using Kernel = Simulation::IntegrationKernel;
-  Kernel kernel = Kernel::Avx512;
+  std::optional<Kernel> kernel;  // unset: the Simulation's default (the widest the CPU has)
   for (int a = 4; a < argc; ++a) {
     const std::string off = argv[a];
     if (off.rfind("integration=", 0) == 0) {
@@ -163,10 +164,12 @@ int main(int argc, char** argv) {
         Simulation sim(sc, th);
         Spectrum sp = spec;
         sim.import_state(prepared, &sp);
-        sim.set_integration_kernel(kernel);
-        if (sim.integration_kernel() != kernel) {
-          std::fprintf(stderr, "this CPU has not the integration kernel asked for\n");
-          return 2;
+        if (kernel) {
+          sim.set_integration_kernel(*kernel);
+          if (sim.integration_kernel() != *kernel) {
+            std::fprintf(stderr, "this CPU has not the integration kernel asked for\n");
+            return 2;
+          }
         }
         sim.set_threads(th);  // new partition: the list is rebuilt with this scene's skin
         sim.step(1);          // ... outside the timing
