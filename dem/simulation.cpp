@@ -3,6 +3,7 @@
 #include <omp.h>
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#include <cpuid.h>
 #include <immintrin.h>
 #define MILLSIM_HAVE_X86_KERNELS 1
 #else
@@ -713,13 +714,18 @@ __attribute__((target("avx2"))) double part_d2(int b0, int b1, Vec3 g, double hd
 }  // namespace avx2
 
 // Write-intent prefetch of the lines of a particle's position, velocity and angular velocity
-// (PREFETCHW: every CPU with AVX-512 or AMD's AVX2 has it; Intel Haswell decodes it as a no-op). Used at the start of part D for the particles
-// another thread's pair loop has just read: their lines are shared with that core, and the
+// (PREFETCHW, where CPUID says the CPU has it: kHavePrefetchw). Used at the start of part D
+// for the particles another thread's pair loop has just read: their lines are shared with that core, and the
 // integration's stores to them wait for the other core's copy to be invalidated (on this
 // project's VM a write after a remote read cost 2.9-12 ns a line against 0.7 ns, by the
 // vCPUs' placement); requested here, the invalidations overlap with the walls and the
 // reduction instead of stalling the stores.
 // (An asm statement: the intrinsic, inlined into the generic caller, was dropped.)
+bool have_prefetchw() {
+  unsigned a = 0, b = 0, c = 0, d = 0;
+  return __get_cpuid(0x80000001u, &a, &b, &c, &d) != 0 && (c & (1u << 8)) != 0;  // ECX bit 8: PRFCHW
+}
+const bool kHavePrefetchw = have_prefetchw();
 inline void prefetch_for_write(const void* a, const void* b, const void* c) {
   asm volatile("prefetchw %0" ::"m"(*static_cast<const char*>(a)));
   asm volatile("prefetchw %0" ::"m"(*static_cast<const char*>(b)));
@@ -821,7 +827,8 @@ void Simulation::set_integration_kernel(IntegrationKernel k) {
   integ_kernel_ = IntegrationKernel::Portable;
 #if MILLSIM_HAVE_X86_KERNELS
   if (k == IntegrationKernel::Avx512 && __builtin_cpu_supports("avx512f")) integ_kernel_ = k;
-  else if (k >= IntegrationKernel::Avx2 && __builtin_cpu_supports("avx2")) integ_kernel_ = IntegrationKernel::Avx2;
+  else if (k >= IntegrationKernel::Avx2 && __builtin_cpu_supports("avx2"))
+    integ_kernel_ = IntegrationKernel::Avx2;
 #else
   (void)k;
 #endif
@@ -2362,7 +2369,8 @@ void Simulation::run_steps(std::int64_t n) {
             if constexpr (F::tangential) __builtin_prefetch(&tbuf_[q][i]);
             if constexpr (F::rolling) __builtin_prefetch(&rbuf_[q][i]);
 #if MILLSIM_HAVE_X86_KERNELS
-            if (integ_kernel_ != IntegrationKernel::Portable) prefetch_for_write(&pos_[i], &vel_[i], &omg_[i]);
+            if (integ_kernel_ != IntegrationKernel::Portable && kHavePrefetchw)
+              prefetch_for_write(&pos_[i], &vel_[i], &omg_[i]);
 #endif
           }
         }

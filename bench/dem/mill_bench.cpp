@@ -7,9 +7,10 @@
 // skins and effect settings all time the same stretch of the same bed. Order: for each
 // repeat, for each skin, for each thread count (default 1,2). Impact logging is on unless
 // off=impact_log. integration=: the step loop's integration kernel (default: the widest the
-// CPU has; Simulation::set_integration_kernel). BENCH_ONE_THREAD=1 is threads=1. PREP_CACHE=FILE keeps the prepared state
-// in FILE (an HDF5 checkpoint, apps/checkpoint.hpp): written after preparing, read instead of
-// preparing when it exists for the same case and prep times (for profiling sessions).
+// CPU has; Simulation::set_integration_kernel). BENCH_ONE_THREAD=1 is threads=1.
+// PREP_CACHE=FILE keeps the prepared state in FILE (an HDF5 checkpoint, apps/checkpoint.hpp):
+// written after preparing, read instead of preparing when it exists for the same case and
+// prep times (for profiling sessions).
 // Prints particle-steps per second per block (wall clock, and per CPU second), the phase
 // profile of the block (Simulation::phase_times, thread 0 and the slowest thread), the
 // medians per configuration and the 2-thread speed-up (median of the per-repeat ratios), and
@@ -92,7 +93,10 @@ int main(int argc, char** argv) {
       if (k == "portable") kernel = Kernel::Portable;
       else if (k == "avx2") kernel = Kernel::Avx2;
       else if (k == "avx512") kernel = Kernel::Avx512;
-      else { std::fprintf(stderr, "unknown integration kernel %s (portable, avx2, avx512)\n", k.c_str()); return 2; }
+      else {
+        std::fprintf(stderr, "unknown integration kernel %s (portable, avx2, avx512)\n", k.c_str());
+        return 2;
+      }
       offs += " " + off;
       continue;
     }
