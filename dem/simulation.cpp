@@ -22,6 +22,7 @@
 #include <cctype>
 #include <cstdlib>
 #include <stdexcept>
+#include <type_traits>
 #include <utility>
 
 namespace millsim::dem {
@@ -644,8 +645,7 @@ __attribute__((target("avx2"))) double part_d2(int b0, int b1, Vec3 g, double hd
     // fr += ms g
     V3 F = load3(A.fr + b);
     const V3 M = spread(_mm256_loadu_pd(A.ms + b));
-    F = {_mm256_add_pd(F.a0, _mm256_mul_pd(G.a0, M.a0)), _mm256_add_pd(F.a1, _mm256_mul_pd(G.a1, M.a1)),
-         _mm256_add_pd(F.a2, _mm256_mul_pd(G.a2, M.a2))};
+    F = add_mul(F, M, G);
     const __m256d him = _mm256_mul_pd(vh, _mm256_loadu_pd(A.im + b));  // hdt * im
     const __m256d hii = _mm256_mul_pd(vh, _mm256_loadu_pd(A.ii + b));  // hdt * ii
     const V3 HIM = spread(him);
@@ -715,11 +715,11 @@ __attribute__((target("avx2"))) double part_d2(int b0, int b1, Vec3 g, double hd
 
 // Write-intent prefetch of the lines of a particle's position, velocity and angular velocity
 // (PREFETCHW, where CPUID says the CPU has it: kHavePrefetchw). Used at the start of part D
-// for the particles another thread's pair loop has just read: their lines are shared with that core, and the
-// integration's stores to them wait for the other core's copy to be invalidated (on this
-// project's VM a write after a remote read cost 2.9-12 ns a line against 0.7 ns, by the
-// vCPUs' placement); requested here, the invalidations overlap with the walls and the
-// reduction instead of stalling the stores.
+// for the particles another thread's pair loop has just read: their lines are shared with
+// that core, and the integration's stores to them wait for the other core's copy to be
+// invalidated (on this project's VM a write after a remote read cost 2.9-12 ns a line against
+// 0.7 ns, by the vCPUs' placement); requested here, the invalidations overlap with the walls
+// and the reduction instead of stalling the stores.
 // (An asm statement: the intrinsic, inlined into the generic caller, was dropped.)
 bool have_prefetchw() {
   unsigned a = 0, b = 0, c = 0, d = 0;
@@ -2417,22 +2417,25 @@ void Simulation::run_steps(std::int64_t n) {
           F::rolling ? (mode == 2 ? part_d_r2 : mode == 1 ? part_d_r1 : part_d_r0)
                      : (mode == 2 ? part_d_n2 : mode == 1 ? part_d_n1 : part_d_n0);
       double maxd;
+      // Mode 2 with a vector kernel (the same bits): blocks of its width, the tail with the loop.
+      std::remove_const_t<decltype(fn)> blocks = nullptr;
+      int width = 1;
 #if MILLSIM_HAVE_X86_KERNELS
       if (mode == 2 && integ_kernel_ == IntegrationKernel::Avx512) {
-        // Blocks of 8 with the AVX-512 kernel (the same bits), the tail with the loop.
-        const int b1 = p0 + (p1 - p0) / 8 * 8;
-        maxd = F::rolling ? avx512::part_d2<true>(p0, b1, g, hdt, dt, arrays(), &droll)
-                          : avx512::part_d2<false>(p0, b1, g, hdt, dt, arrays(), &droll);
-        maxd = std::max(maxd, fn(b1, p1, g, hdt, dt, arrays(), &droll));
+        blocks = F::rolling ? avx512::part_d2<true> : avx512::part_d2<false>;
+        width = 8;
       } else if (mode == 2 && integ_kernel_ == IntegrationKernel::Avx2) {
-        // Blocks of 4 with the AVX2 kernel (the same bits), the tail with the loop.
-        const int b1 = p0 + (p1 - p0) / 4 * 4;
-        maxd = F::rolling ? avx2::part_d2<true>(p0, b1, g, hdt, dt, arrays(), &droll)
-                          : avx2::part_d2<false>(p0, b1, g, hdt, dt, arrays(), &droll);
-        maxd = std::max(maxd, fn(b1, p1, g, hdt, dt, arrays(), &droll));
-      } else
+        blocks = F::rolling ? avx2::part_d2<true> : avx2::part_d2<false>;
+        width = 4;
+      }
 #endif
+      if (blocks) {
+        const int b1 = p0 + (p1 - p0) / width * width;
+        maxd = blocks(p0, b1, g, hdt, dt, arrays(), &droll);
+        maxd = std::max(maxd, fn(b1, p1, g, hdt, dt, arrays(), &droll));
+      } else {
         maxd = fn(p0, p1, g, hdt, dt, arrays(), &droll);
+      }
       if (next) tdisp_[tid].v = maxd;
       troll_[tid].v += droll;
       mark(pt.integrate);
