@@ -2047,10 +2047,46 @@ void Simulation::pair_forces(int tid, double t) {
     row = ra;
     nc = 0;
   };
+  // The j side's first reads and writes of a step. With the half list a particle j is first
+  // reached from the rows of the cells behind it, up to a slab of the cell order (about 1150
+  // particles on 3-1.5) ahead of row i; on a large bed its lines have left the caches since
+  // the last step's part D, and the gather's and the apply's loads of v, w, F, T of j then
+  // waited on memory (perf annotate on 3-1.5: the update of F[j] alone 12 % of the samples
+  // of the pair loop, against 3 % on 3-1.5q). So the particle data up to the farthest j of
+  // each row (its last entry: the runs are in cell order) are prefetched as one stream, 8
+  // particles (3 lines of each Vec3 array) at a time. A large particle's row reaches farther
+  // and is skipped; the stream runs 32 particles ahead of that j (stage 1 reads x[j] at
+  // once) and moves at most 64 particles a row. By default only on beds of
+  // kPrefetchStreamMin particles or more (the data of a step, about 0.4 KB a particle, then
+  // exceed what stays in the caches between steps: 3-1.5q's 11,001 particles gave 65 ns a
+  // contact without it, 3-1.5's 44,004 116 ns); below, the stream only adds instructions.
+  // No value changes (Pairs.PrefetchStreamChangesNoBit).
+  const bool stream = prefetch_stream_on();
+  int pf_next = r0 & ~7;
+  const int pf_end = static_cast<int>(pos_.size());
+  const double rsplit = grid_.rsplit;
+  auto prefetch_to = [&](int front) {
+    front = std::min({front, pf_end, pf_next + 64});
+    for (; pf_next < front; pf_next += 8) {
+      const bool o = own(pf_next);
+      for (int l = 0; l < 192; l += 64) {
+        __builtin_prefetch(reinterpret_cast<const char*>(x + pf_next) + l, 0, 3);
+        __builtin_prefetch(reinterpret_cast<const char*>(v + pf_next) + l, 0, 3);
+        __builtin_prefetch(reinterpret_cast<const char*>(w + pf_next) + l, 0, 3);
+        if (o) {
+          __builtin_prefetch(reinterpret_cast<const char*>(fo + pf_next) + l, 1, 3);
+          if constexpr (F::tangential) __builtin_prefetch(reinterpret_cast<const char*>(to + pf_next) + l, 1, 3);
+        }
+      }
+      __builtin_prefetch(rad + pf_next, 0, 3);
+      if constexpr (F::rolling) if (o) __builtin_prefetch(ro + pf_next, 1, 3);
+    }
+  };
   for (int i = r0; i < r1; ++i) {
     const Vec3 xi = x[i];
     const double ri = rad[i];
     const int k1 = row_[i + 1];
+    if (stream && k1 > row_[i] && !(ri > rsplit)) prefetch_to(nb[k1 - 1] + 41);
     for (int kb = row_[i]; kb < k1; kb += kChunk) {
       const int ke = std::min(k1, kb + kChunk);
       // (1) Candidates, branch-free. The count in a local (a register): the lambdas capture

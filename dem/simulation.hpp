@@ -164,6 +164,8 @@ class Simulation {
   double mean_speed() const;
   // Number of contacts now touching (pairs and walls).
   std::size_t touching_contacts() const;
+  // Entries of the Verlet list now (pairs within the cut-off plus skin, each pair once).
+  std::size_t list_entries() const { return nbr_.size(); }
   // Number of touching contacts of the particle with this id.
   std::size_t touching_of(int id) const;
   // Largest distance (m) a particle centre has been outside the vessel (mill), 0 if none.
@@ -180,6 +182,14 @@ class Simulation {
   enum class IntegrationKernel { Portable = 0, Avx2 = 1, Avx512 = 2 };
   void set_integration_kernel(IntegrationKernel k);
   IntegrationKernel integration_kernel() const { return integ_kernel_; }
+  // The pair loop's stream prefetch of the neighbours' data (pair_forces): Auto turns it on
+  // for beds of kPrefetchStreamMin particles or more. It changes no value, only the time.
+  enum class PrefetchStream { Auto, On, Off };
+  static constexpr std::size_t kPrefetchStreamMin = 16384;
+  void set_prefetch_stream(PrefetchStream p) { pf_stream_ = p; }
+  bool prefetch_stream_on() const {
+    return pf_stream_ == PrefetchStream::On || (pf_stream_ == PrefetchStream::Auto && pos_.size() >= kPrefetchStreamMin);
+  }
   // Feed class of species s (-1: media).
   int feed_class(int s) const { return feed_class_[s]; }
   int n_feed_classes() const { return n_classes_; }
@@ -381,6 +391,7 @@ class Simulation {
   std::vector<LogHist> scratch_l_;
 
   IntegrationKernel integ_kernel_ = IntegrationKernel::Portable;  // set_integration_kernel
+  PrefetchStream pf_stream_ = PrefetchStream::Auto;                // set_prefetch_stream
   bool forces_valid_ = false, list_valid_ = false;
   double t_rebuild_ = 0;  // time of the step a rebuild happens in
   bool rotating_ = false;

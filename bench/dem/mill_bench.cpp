@@ -1,13 +1,14 @@
 // Throughput of the DEM engine on a Kotake mill (science.md §5) from a spun-up state:
 //   dem_mill_bench CASE STEPS REPEATS [off=EFFECT ...] [balance=measured] [skin=M[,M...]] [threads=N[,N...]]
-//                  [integration=portable|avx2|avx512]
+//                  [integration=portable|avx2|avx512] [prefetch=auto|on|off]
 // CASE: 30-3 | 20-3 | 10-3 | 5-3 | 30-6 | 3-1.5 | 3-1.5q (3-1.5 in a quarter of the drum's length). One simulation is prepared (insert, settle
 // PREP_SETTLE s, rotate PREP_SPIN s; defaults 0.3 and 0.5) and its state exported; every
 // timed block then starts from that same state (import_state), so repeats, thread counts,
 // skins and effect settings all time the same stretch of the same bed. Order: for each
 // repeat, for each skin, for each thread count (default 1,2). Impact logging is on unless
 // off=impact_log. integration=: the step loop's integration kernel (default: the widest the
-// CPU has; Simulation::set_integration_kernel). BENCH_ONE_THREAD=1 is threads=1.
+// CPU has; Simulation::set_integration_kernel). prefetch=: the pair loop's stream prefetch
+// (default auto: on from Simulation::kPrefetchStreamMin particles). BENCH_ONE_THREAD=1 is threads=1.
 // PREP_CACHE=FILE keeps the prepared state in FILE (an HDF5 checkpoint, apps/checkpoint.hpp):
 // written after preparing, read instead of preparing when it exists for the same case and
 // prep times (for profiling sessions).
@@ -86,6 +87,7 @@ int main(int argc, char** argv) {
   if (env("BENCH_ONE_THREAD", 0) != 0) threads = {1};
   using Kernel = Simulation::IntegrationKernel;
   std::optional<Kernel> kernel;  // unset: the Simulation's default (the widest the CPU has)
+  auto prefetch = Simulation::PrefetchStream::Auto;
   for (int a = 4; a < argc; ++a) {
     const std::string off = argv[a];
     if (off.rfind("integration=", 0) == 0) {
@@ -95,6 +97,17 @@ int main(int argc, char** argv) {
       else if (k == "avx512") kernel = Kernel::Avx512;
       else {
         std::fprintf(stderr, "unknown integration kernel %s (portable, avx2, avx512)\n", k.c_str());
+        return 2;
+      }
+      offs += " " + off;
+      continue;
+    }
+    if (off.rfind("prefetch=", 0) == 0) {
+      const std::string k = off.substr(9);
+      if (k == "on") prefetch = Simulation::PrefetchStream::On;
+      else if (k == "off") prefetch = Simulation::PrefetchStream::Off;
+      else if (k != "auto") {
+        std::fprintf(stderr, "unknown prefetch setting %s (auto, on, off)\n", k.c_str());
         return 2;
       }
       offs += " " + off;
@@ -175,6 +188,7 @@ int main(int argc, char** argv) {
             return 2;
           }
         }
+        sim.set_prefetch_stream(prefetch);
         sim.set_threads(th);  // new partition: the list is rebuilt with this scene's skin
         sim.step(1);          // ... outside the timing
         sim.reset_phase_times();
@@ -189,9 +203,9 @@ int main(int argc, char** argv) {
         if (th == 1) rate1 = rate;
         else if (th == 2 && rate1 > 0) ratio[skin].push_back(rate / rate1);
         std::printf("  repeat %d, skin %.3g mm, %d thread%s: %7.3f M particle-steps/s wall (%.2f s), "
-                    "%7.3f M per CPU-s, %ld rebuilds, %zu contacts now\n",
+                    "%7.3f M per CPU-s, %ld rebuilds, %zu contacts now, %zu list entries\n",
                     r, 1e3 * sim.scene().skin_distance(), th, th > 1 ? "s" : " ", rate / 1e6, w,
-                    per_cpu / 1e6, sim.rebuilds() - rb0, sim.touching_contacts());
+                    per_cpu / 1e6, sim.rebuilds() - rb0, sim.touching_contacts(), sim.list_entries());
         if (th > 1) {
           std::printf("    partition: rows");
           for (const int v : sim.row_split()) std::printf(" %d", v);

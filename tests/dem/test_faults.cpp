@@ -217,6 +217,42 @@ TEST(Integration, VectorKernelsGiveThePortableLoopsBits) {
   }
 }
 
+// The pair loop's stream prefetch (Simulation::set_prefetch_stream; on by default only for
+// beds of 16384 particles or more) is a hint to the memory system: forced on for this small
+// bed it must give the bits of the loop without it, at 1 and 2 threads (the rows of thread 1
+// start its stream at its own first row; its writes are prefetched only for its own
+// particles).
+TEST(Pairs, PrefetchStreamChangesNoBit) {
+  using P = Simulation::PrefetchStream;
+  const Scene sc = short_drum();
+  Simulation b(sc, 1);
+  SimulationState st;
+  settle_and_rotate(b, st);
+  ASSERT_GT(b.touching_contacts(), 20u);
+  EXPECT_FALSE(b.prefetch_stream_on());  // Auto, below kPrefetchStreamMin
+  for (const int th : {1, 2}) {
+    SimulationState out[2];
+    double d_normal[2] = {0, 0}, d_tangential[2] = {0, 0};
+    for (const int on : {0, 1}) {
+      Simulation c(sc, th);
+      c.import_state(st);
+      c.set_prefetch_stream(on ? P::On : P::Off);
+      ASSERT_EQ(c.prefetch_stream_on(), on == 1);
+      c.step(1000);
+      c.export_state(out[on]);
+      d_normal[on] = c.energy().d_normal;
+      d_tangential[on] = c.energy().d_tangential;
+    }
+    SCOPED_TRACE("threads " + std::to_string(th));
+    expect_same_vectors(out[0].pos, out[1].pos, "positions");
+    expect_same_vectors(out[0].vel, out[1].vel, "velocities");
+    expect_same_vectors(out[0].omg, out[1].omg, "spins");
+    EXPECT_GT(d_normal[0], 0.0);
+    EXPECT_EQ(d_normal[1], d_normal[0]);
+    EXPECT_EQ(d_tangential[1], d_tangential[0]);
+  }
+}
+
 // run_mill resumed from a checkpoint taken in each phase (settle, mid spin-up window, sample)
 // gives the uninterrupted run's spectrum, ledger and times exactly.
 TEST(Restart, RunMillResumedFromEachPhaseEqualsUninterrupted) {
