@@ -11,7 +11,8 @@
 // (default auto: on from Simulation::kPrefetchStreamMin particles). BENCH_ONE_THREAD=1 is threads=1.
 // PREP_CACHE=FILE keeps the prepared state in FILE (an HDF5 checkpoint, apps/checkpoint.hpp):
 // written after preparing, read instead of preparing when it exists for the same case and
-// prep times (for profiling sessions).
+// prep times (for profiling sessions). PREP_THREADS=N prepares on N threads (default 1; a
+// large bed's steady state, e.g. 3-1.5 after 1.5 s of rotation, then takes half the time).
 // Prints particle-steps per second per block (wall clock, and per CPU second), the phase
 // profile of the block (Simulation::phase_times, thread 0 and the slowest thread), the
 // medians per configuration and the 2-thread speed-up (median of the per-repeat ratios), and
@@ -123,15 +124,17 @@ int main(int argc, char** argv) {
     offs += " " + off;
   }
   // Prepared with every effect on (the state then holds the impact-log history a logging
-  // kernel reads), on 1 thread.
+  // kernel reads), on 1 thread (or PREP_THREADS).
   SimulationState prepared;
   Spectrum spec;
   std::size_t np = 0;
   double prep_speed = 0;
   const double t0 = wall_seconds();
   const char* cache = std::getenv("PREP_CACHE");
+  const int prep_threads = static_cast<int>(env("PREP_THREADS", 1));
   const std::string cache_key = "mill_bench " + name + " settle " + std::to_string(env("PREP_SETTLE", 0.3)) +
-                                " spin " + std::to_string(env("PREP_SPIN", 0.5));
+                                " spin " + std::to_string(env("PREP_SPIN", 0.5)) +
+                                (prep_threads > 1 ? " threads " + std::to_string(prep_threads) : "");
   bool loaded = false;
   std::FILE* cf = cache ? std::fopen(cache, "rb") : nullptr;
   if (cf) {
@@ -146,7 +149,7 @@ int main(int argc, char** argv) {
     loaded = true;
   }
   if (!loaded) {
-    Simulation sim(base_scene, 1);
+    Simulation sim(base_scene, prep_threads);
     sim.insert_in_mill(1);
     sim.step(static_cast<long>(env("PREP_SETTLE", 0.3) / base_scene.dt));
     sim.start_rotation(sim.time());
