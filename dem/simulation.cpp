@@ -2079,7 +2079,9 @@ void Simulation::pair_forces(int tid, double t) {
         }
       }
       __builtin_prefetch(rad + pf_next, 0, 3);
-      if constexpr (F::rolling) if (o) __builtin_prefetch(ro + pf_next, 1, 3);
+      if constexpr (F::rolling) {
+        if (o) __builtin_prefetch(ro + pf_next, 1, 3);
+      }
     }
   };
   for (int i = r0; i < r1; ++i) {

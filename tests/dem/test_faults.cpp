@@ -5,6 +5,7 @@
 // The process-level tests (SIGTERM, SIGKILL, --resume) are in tests/apps/test_faults.cpp.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -44,6 +45,33 @@ void expect_same_vectors(const V& a, const V& b, const char* what) {
   for (std::size_t i = 0; i < a.size(); ++i)
     diff += (a[i].x != b[i].x || a[i].y != b[i].y || a[i].z != b[i].z) ? 1 : 0;
   EXPECT_EQ(diff, 0u) << what << ": entries that differ";
+}
+
+// Two runs from the state st on th threads, each of `chunks` calls of step(steps), the one
+// configured by set(c, 0), the other by set(c, 1) before its first step: their end states and
+// energy ledgers (for a setting that must not change a bit).
+struct RunEnd {
+  SimulationState st;
+  EnergyTotals energy;
+};
+template <class Set>
+std::array<RunEnd, 2> two_runs(const Scene& sc, const SimulationState& st, int th, int chunks, long steps, Set set) {
+  std::array<RunEnd, 2> out;
+  for (const int k : {0, 1}) {
+    Simulation c(sc, th);
+    c.import_state(st);
+    set(c, k);
+    for (int n = 0; n < chunks; ++n) c.step(steps);
+    c.export_state(out[k].st);
+    out[k].energy = c.energy();
+  }
+  return out;
+}
+
+void expect_same_motion(const SimulationState& a, const SimulationState& b) {
+  expect_same_vectors(a.pos, b.pos, "positions");
+  expect_same_vectors(a.vel, b.vel, "velocities");
+  expect_same_vectors(a.omg, b.omg, "spins");
 }
 
 void expect_same(const std::vector<double>& a, const std::vector<double>& b, const char* what) {
@@ -188,27 +216,20 @@ TEST(Integration, VectorKernelsGiveThePortableLoopsBits) {
       settle_and_rotate(b, st);
       ASSERT_GT(b.touching_contacts(), 20u);
       for (const int th : {1, 2}) {
-        SimulationState out[2];
-        double d_rolling[2] = {0, 0};
-        for (const int vec : {0, 1}) {
-          Simulation c(sc, th);
-          c.import_state(st);
+        // Two calls of step: the loop's first and last steps take the portable path.
+        const auto out = two_runs(sc, st, th, 2, 500, [&](Simulation& c, int vec) {
           c.set_integration_kernel(vec == 1 ? kernel : K::Portable);
           ASSERT_EQ(c.integration_kernel(), vec == 1 ? kernel : K::Portable);
-          c.step(500);
-          c.step(500);  // two calls: the loop's first and last steps take the portable path
-          c.export_state(out[vec]);
-          d_rolling[vec] = c.energy().d_rolling;
-        }
+        });
+        if (HasFatalFailure()) return;
         SCOPED_TRACE(std::string(kernel == K::Avx2 ? "AVX2" : "AVX-512") + ", " +
                      (rolling ? "rolling" : "no rolling") + ", threads " + std::to_string(th));
-        expect_same_vectors(out[0].pos, out[1].pos, "positions");
-        expect_same_vectors(out[0].vel, out[1].vel, "velocities");
-        expect_same_vectors(out[0].omg, out[1].omg, "spins");
+        expect_same_motion(out[0].st, out[1].st);
+        const double d0 = out[0].energy.d_rolling, d1 = out[1].energy.d_rolling;
         if (rolling) {
-          EXPECT_GT(d_rolling[0], 0.0);
+          EXPECT_GT(d0, 0.0);
         }
-        EXPECT_NEAR(d_rolling[1], d_rolling[0], 1e-12 * std::abs(d_rolling[0]));
+        EXPECT_NEAR(d1, d0, 1e-12 * std::abs(d0));
       }
     }
   }
@@ -231,25 +252,16 @@ TEST(Pairs, PrefetchStreamChangesNoBit) {
   ASSERT_GT(b.touching_contacts(), 20u);
   EXPECT_FALSE(b.prefetch_stream_on());  // Auto, below kPrefetchStreamMin
   for (const int th : {1, 2}) {
-    SimulationState out[2];
-    double d_normal[2] = {0, 0}, d_tangential[2] = {0, 0};
-    for (const int on : {0, 1}) {
-      Simulation c(sc, th);
-      c.import_state(st);
+    const auto out = two_runs(sc, st, th, 1, 1000, [](Simulation& c, int on) {
       c.set_prefetch_stream(on ? P::On : P::Off);
       ASSERT_EQ(c.prefetch_stream_on(), on == 1);
-      c.step(1000);
-      c.export_state(out[on]);
-      d_normal[on] = c.energy().d_normal;
-      d_tangential[on] = c.energy().d_tangential;
-    }
+    });
+    if (HasFatalFailure()) return;
     SCOPED_TRACE("threads " + std::to_string(th));
-    expect_same_vectors(out[0].pos, out[1].pos, "positions");
-    expect_same_vectors(out[0].vel, out[1].vel, "velocities");
-    expect_same_vectors(out[0].omg, out[1].omg, "spins");
-    EXPECT_GT(d_normal[0], 0.0);
-    EXPECT_EQ(d_normal[1], d_normal[0]);
-    EXPECT_EQ(d_tangential[1], d_tangential[0]);
+    expect_same_motion(out[0].st, out[1].st);
+    EXPECT_GT(out[0].energy.d_normal, 0.0);
+    EXPECT_EQ(out[1].energy.d_normal, out[0].energy.d_normal);
+    EXPECT_EQ(out[1].energy.d_tangential, out[0].energy.d_tangential);
   }
 }
 
