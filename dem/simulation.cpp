@@ -1247,7 +1247,7 @@ namespace {
 // 2 threads, 10,000 steps, 4 rounds, 30-3 gave 62.4 / 81.7 / 82.8 / 83.5 M for 30 / 15 / 8 /
 // 4 from the benchmark's steady state and 105.6 / 110.3 / 111.0 / 109.7 M from another; 5-3
 // (3000 steps, 3 rounds) 35.6 / 34.9 / 34.4 / 33.9 M and 30.9 / 31.1 / 30.4 / 29.5 M. 15 keeps
-// 30-3's gain and costs 5-3 at most 2 % (docs/performance.md).
+// 30-3's gain and costs 5-3 at most 2 % (docs/performance-history.md).
 constexpr double kEntryCost = 1, kContactCost = 20, kRowCost = 4, kRemoteCost = 15, kParticleCost = 4,
                  kWallCost = 20;
 }  // namespace

@@ -1,5 +1,5 @@
 // Cost of moving cache lines between two cores, the traffic a 2-thread DEM step makes at the
-// boundary of its partition (docs/performance.md, "2 threads on this VM"):
+// boundary of its partition (docs/performance-history.md, "2 threads on this VM"):
 //   (1) round trip: two threads pinned to CPUs A and B hand a flag back and forth (one line,
 //       two transfers per round trip; nothing overlaps);
 //   (2) write after a remote read: thread B reads L lines, then thread A writes them (as the

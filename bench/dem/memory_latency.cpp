@@ -3,7 +3,7 @@
 // comes from the previous load, so nothing overlaps and no prefetcher can guess the next
 // line). Where the latency steps up, a cache level ends: on this project's VM about 1 MiB
 // (L2) and 4-8 MiB (the L3 share of the VM), the sizes the DEM beds are compared against in
-// docs/performance.md (a bed's per-step working set: particle arrays, list, contact history).
+// docs/performance-history.md (a bed's per-step working set: particle arrays, list, contact history).
 //   dem_memory_latency [MAX_MIB]       (default 256; sizes 64 KiB .. MAX_MIB, doubling)
 #include <algorithm>
 #include <chrono>
