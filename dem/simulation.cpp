@@ -14,6 +14,7 @@
 #include <array>
 #include <bit>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numbers>
 #include <random>
@@ -279,7 +280,7 @@ MILLSIM_CLONES int wall_candidates(int p0, int p1, const Vec3* __restrict pos,
                                    const double* __restrict rad, const std::uint32_t* __restrict wmask,
                                    double R, double Rl, double hl, int* __restrict cand) {
   constexpr int kChunk = 256;
-  std::int32_t flag[kChunk];
+  alignas(64) std::uint8_t flag[kChunk];
   int nc = 0;
   for (int ib = p0; ib < p1; ib += kChunk) {
     const int m = std::min(p1 - ib, kChunk);
@@ -291,12 +292,21 @@ MILLSIM_CLONES int wall_candidates(int p0, int p1, const Vec3* __restrict pos,
       const double x = px[3 * u], y = px[3 * u + 1], z = px[3 * u + 2];
       const double r = rr[u];
       const double rxy2 = x * x + y * y;
-      flag[u] = static_cast<std::int32_t>((wm[u] != 0) | (rxy2 > (R - r) * (R - r)) |
+      flag[u] = static_cast<std::uint8_t>((wm[u] != 0) | (rxy2 > (R - r) * (R - r)) |
                                           (rxy2 > (Rl - r) * (Rl - r)) | (z - r < -hl) | (z + r > hl));
     }
-    for (int u = 0; u < m; ++u) {
-      cand[nc] = ib + u;
-      nc += flag[u];
+    for (int u = m; u < (m + 7) / 8 * 8; ++u) flag[u] = 0;
+    // Compaction, 8 flags (bytes of 0 or 1) a word: most of the bed is near no wall, so most
+    // words are 0 and cost one load and one branch. (One flag at a time, the pass was half of
+    // the function: perf annotate on 30-3.) Each set flag is the lowest set bit of the word
+    // once the lower ones are cleared; in index order.
+    for (int u = 0; u < m; u += 8) {
+      std::uint64_t word;
+      std::memcpy(&word, flag + u, 8);
+      while (word != 0) {
+        cand[nc++] = ib + u + (std::countr_zero(word) >> 3);
+        word &= word - 1;
+      }
     }
   }
   return nc;
