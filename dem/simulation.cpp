@@ -659,7 +659,21 @@ __attribute__((target("avx2"))) double part_d2(int b0, int b1, Vec3 g, double hd
     const __m256d him = _mm256_mul_pd(vh, _mm256_loadu_pd(A.im + b));  // hdt * im
     const __m256d hii = _mm256_mul_pd(vh, _mm256_loadu_pd(A.ii + b));  // hdt * ii
     const V3 HIM = spread(him);
-    if constexpr (Rolling) {
+    // A block without rolling torque (no particle with contacts: rl = 0 in every lane) takes
+    // the path without rolling: there every lane is off, the torque is kept and the ledger
+    // adds +0, so the same bits, without the square root and the division of |w| (their
+    // latency was 0.15 s of a 0.25 s integration of 30-3, 10,000 steps, 1 thread; perf
+    // annotate: the stall on the division's result). Where the bed is dilute (30-3 at its
+    // steady state: 0.12 contacts a particle) most blocks are such; the particles are sorted
+    // by cell, so the blocks with contacts come in runs and the branch is mostly predicted.
+    if (Rolling && _mm256_movemask_pd(_mm256_cmp_pd(_mm256_loadu_pd(A.rl + b), zero, _CMP_GT_OQ)) == 0) {
+      V3 w = load3(A.om + b);
+      const V3 tq = load3(A.tr + b);
+      const V3 HII = spread(hii);
+      w = add_mul(w, HII, tq);
+      w = add_mul(w, HII, tq);
+      store3(A.om + b, w);
+    } else if constexpr (Rolling) {
       S3 w = split(load3(A.om + b));
       S3 tq = split(load3(A.tr + b));
       const __m256d rl = _mm256_loadu_pd(A.rl + b);
