@@ -298,14 +298,21 @@ MILLSIM_CLONES int wall_candidates(int p0, int p1, const Vec3* __restrict pos,
     for (int u = m; u < (m + 7) / 8 * 8; ++u) flag[u] = 0;
     // Compaction, 8 flags (bytes of 0 or 1) a word: most of the bed is near no wall, so most
     // words are 0 and cost one load and one branch. (One flag at a time, the pass was half of
-    // the function: perf annotate on 30-3.) Each set flag is the lowest set bit of the word
-    // once the lower ones are cleared; in index order.
+    // the function: perf annotate on 30-3.) On a little-endian CPU flag u + b is bit 8 b of
+    // the word, so the lowest set bit, cleared in turn, gives the flags in index order.
     for (int u = 0; u < m; u += 8) {
       std::uint64_t word;
       std::memcpy(&word, flag + u, 8);
-      while (word != 0) {
-        cand[nc++] = ib + u + (std::countr_zero(word) >> 3);
-        word &= word - 1;
+      if constexpr (std::endian::native == std::endian::little) {
+        while (word != 0) {
+          cand[nc++] = ib + u + (std::countr_zero(word) >> 3);
+          word &= word - 1;
+        }
+      } else if (word != 0) {
+        for (int b = 0; b < 8; ++b) {
+          cand[nc] = ib + u + b;
+          nc += flag[u + b];
+        }
       }
     }
   }
@@ -666,14 +673,10 @@ __attribute__((target("avx2"))) double part_d2(int b0, int b1, Vec3 g, double hd
     // annotate: the stall on the division's result). Where the bed is dilute (30-3 at its
     // steady state: 0.12 contacts a particle) most blocks are such; the particles are sorted
     // by cell, so the blocks with contacts come in runs and the branch is mostly predicted.
-    if (Rolling && _mm256_movemask_pd(_mm256_cmp_pd(_mm256_loadu_pd(A.rl + b), zero, _CMP_GT_OQ)) == 0) {
-      V3 w = load3(A.om + b);
-      const V3 tq = load3(A.tr + b);
-      const V3 HII = spread(hii);
-      w = add_mul(w, HII, tq);
-      w = add_mul(w, HII, tq);
-      store3(A.om + b, w);
-    } else if constexpr (Rolling) {
+    bool torque_block = false;
+    if constexpr (Rolling)
+      torque_block = _mm256_movemask_pd(_mm256_cmp_pd(_mm256_loadu_pd(A.rl + b), zero, _CMP_GT_OQ)) != 0;
+    if (torque_block) {
       S3 w = split(load3(A.om + b));
       S3 tq = split(load3(A.tr + b));
       const __m256d rl = _mm256_loadu_pd(A.rl + b);
