@@ -2082,13 +2082,14 @@ void Simulation::pair_forces(int tid, double t) {
   // of the pair loop, against 3 % on 3-1.5q). So the particle data up to the farthest j of
   // each row (its last entry: the runs are in cell order) are prefetched as one stream, 8
   // particles (3 lines of each Vec3 array) at a time. A large particle's row reaches farther
-  // and is skipped; the stream runs 32 particles ahead of that j (stage 1 reads x[j] at
+  // and is skipped; the stream runs kStreamAhead = 40 particles past that j (stage 1 reads x[j] at
   // once) and moves at most 64 particles a row. By default only on beds of
   // kPrefetchStreamMin particles or more (the data of a step, about 0.4 KB a particle, then
   // exceed what stays in the caches between steps: 3-1.5q's 11,001 particles gave 65 ns a
   // contact without it, 3-1.5's 44,004 116 ns); below, the stream only adds instructions.
   // No value changes (Pairs.PrefetchStreamChangesNoBit).
   const bool stream = prefetch_stream_on();
+  constexpr int kStreamAhead = 40;  // particles past a row's farthest j (the blocks of 8 start at multiples of 8)
   int pf_next = r0 & ~7;
   const int pf_end = static_cast<int>(pos_.size());
   const double rsplit = grid_.rsplit;
@@ -2115,7 +2116,7 @@ void Simulation::pair_forces(int tid, double t) {
     const Vec3 xi = x[i];
     const double ri = rad[i];
     const int k1 = row_[i + 1];
-    if (stream && k1 > row_[i] && !(ri > rsplit)) prefetch_to(nb[k1 - 1] + 41);
+    if (stream && k1 > row_[i] && !(ri > rsplit)) prefetch_to(nb[k1 - 1] + 1 + kStreamAhead);
     for (int kb = row_[i]; kb < k1; kb += kChunk) {
       const int ke = std::min(k1, kb + kChunk);
       // (1) Candidates, branch-free. The count in a local (a register): the lambdas capture
