@@ -309,15 +309,8 @@ int run_mill_checkpointed(const io::Case& c, const dem::Scene& scene, dem::RunHo
   const std::string ck_path = checkpoint_path(out);
   const std::string text = c.text();
   dem::MillCheckpoint ck;
-  if (resume) {
-    ck = read_checkpoint(ck_path, text);
-    const int now_threads = threads > 0 ? threads : omp_get_max_threads();
-    if (ck.sim.threads != now_threads)
-      std::fprintf(stderr,
-                   "millsim %s: warning: the checkpoint was written with %d threads, this run has %d: the "
-                   "result is correct but not bit-identical to an uninterrupted run (use --threads %d)\n",
-                   cmd.c_str(), ck.sim.threads, now_threads, ck.sim.threads);
-  }
+  // (Any thread count continues the run bit for bit: the results do not depend on it.)
+  if (resume) ck = read_checkpoint(ck_path, text);
   using clock = std::chrono::steady_clock;
   const auto interval = std::chrono::duration<double>(60.0 * settings.interval_min);
   auto last = clock::now();
@@ -340,7 +333,7 @@ int run_mill_checkpointed(const io::Case& c, const dem::Scene& scene, dem::RunHo
     const int sig = g_signal;
     std::fprintf(stderr,
                  "millsim %s: stopped by %s at t = %.6g s (step %lld); state saved to %s; no output written.\n"
-                 "  continue with: millsim %s %s --out %s --resume (same --set options and --threads)\n",
+                 "  continue with: millsim %s %s --out %s --resume (same --set options)\n",
                  cmd.c_str(), sig == SIGINT ? "SIGINT" : "SIGTERM", e.time, static_cast<long long>(e.step),
                  ck_path.c_str(), cmd.c_str(), c.path().c_str(), out.c_str());
     return 128 + (sig > 0 ? sig : SIGTERM);

@@ -79,9 +79,10 @@ struct LogHist {
 struct alignas(64) EnergyAcc {
   double d_normal = 0, d_tangential = 0, d_sliding = 0, w_wall = 0;
   double torque = 0;  // integral of the drum (motor) torque about z over time, N m s (walls only)
+  double d_rolling = 0;  // rolling resistance (the step loop's part D)
   void add(const EnergyAcc& o) {
     d_normal += o.d_normal; d_tangential += o.d_tangential; d_sliding += o.d_sliding;
-    w_wall += o.w_wall; torque += o.torque;
+    w_wall += o.w_wall; torque += o.torque; d_rolling += o.d_rolling;
   }
 };
 

@@ -72,7 +72,7 @@ struct RunHooks {
 };
 
 // Whole mill procedure of science.md §5. resume: continue from a checkpoint taken by
-// RunHooks::checkpoint for the same scene (same thread count: bit-identical result).
+// RunHooks::checkpoint for the same scene (bit-identical result, on any thread count).
 RunResult run_mill(const Scene& scene, const RunHooks& hooks = {}, int threads = 0,
                    const MillCheckpoint* resume = nullptr);
 

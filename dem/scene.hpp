@@ -83,13 +83,14 @@ std::vector<std::string> effect_list(const Effects& e);
 
 enum class Attraction { Allow, Clip };  // science.md §4: allow the attractive end, or clip at 0
 
-// How the work of a step is shared between threads (docs/performance.md, "Balance"):
-//  Work      by an estimate from the state (list entries, contacts, wall contacts): a run
-//            repeated with the same thread count gives the same bits;
+// How the work of a step is shared between threads (docs/performance.md, "Balance"). Neither
+// changes a bit of the results: the sums are made in the order of one thread whatever the
+// split (Simulation: shared_, pacc_, wacc_, the event merge), so a run gives the same bits on
+// any number of threads and under either balance.
+//  Work      by an estimate from the state (list entries, contacts, wall contacts);
 //  Measured  the same estimate weighted by each thread's measured speed since the last
-//            rebuild: follows cores that run at different speeds (VMs, frequency scaling),
-//            but the split, hence the summation order of the forces, then depends on timings:
-//            repeated runs agree to round-off and in their statistics, not bit for bit.
+//            rebuild: follows cores that run at different speeds (VMs, frequency scaling).
+//            (Work is the default.)
 enum class Balance { Work, Measured };
 
 struct Procedure {

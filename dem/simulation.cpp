@@ -60,6 +60,8 @@ PairParams make_params(const Material& ma, const Material& mb, double ra, double
   return p;
 }
 
+// Event keys (Simulation::tkey_): the phase of the step in the top two bits, then the place.
+constexpr std::uint64_t kKeyRebuild = 0, kKeyPair = 1ull << 62, kKeyWall = 2ull << 62;
 constexpr int kBatch = 128;  // contacts per batch of the pair loop (its arrays stay in L1: 256 was 30 % slower)
 // The touching contacts of a batch of the pair loop: inputs, then results in place.
 struct alignas(64) Soa {
@@ -839,11 +841,11 @@ Simulation::Simulation(const Scene& scene, int threads) : scene_(scene) {
   fbuf_.resize(nthreads_);
   tbuf_.resize(nthreads_);
   rbuf_.resize(nthreads_);
-  acc_.resize(nthreads_);
   tev_.resize(nthreads_);
+  tkey_.resize(nthreads_);
+  flog_.resize(static_cast<std::size_t>(nthreads_) * nthreads_);
   tdisp_.resize(nthreads_);
   texc_.resize(nthreads_);
-  troll_.resize(nthreads_);
   phase_.assign(nthreads_, PhaseTimes{});
   pool_.resize(nthreads_);
   old_pool_.resize(nthreads_);
@@ -870,11 +872,11 @@ void Simulation::set_threads(int threads) {
   fbuf_.resize(nthreads_);
   tbuf_.resize(nthreads_);
   rbuf_.resize(nthreads_);
-  acc_.assign(nthreads_, EnergyAcc{});
   tev_.resize(nthreads_);
+  tkey_.resize(nthreads_);
+  flog_.resize(static_cast<std::size_t>(nthreads_) * nthreads_);
   tdisp_.assign(nthreads_, 0.0);
   texc_.assign(nthreads_, 0.0);
-  troll_.assign(nthreads_, 0.0);
   phase_.resize(nthreads_);
   // The pools of the old partition stay until the rebuild has carried their contacts.
   if (pool_.size() < static_cast<std::size_t>(nthreads_)) pool_.resize(nthreads_);
@@ -1229,7 +1231,7 @@ bool Simulation::rebuild_grid(Grid& g, Vec3& lo) const {
   // diameter, not the axis; on 30-3 the reduction of the entries written across the threads
   // took a quarter of the time) — and the slabs of one slow-axis cell are the thinnest
   // (neighbours closest in index). Chosen at every rebuild from the current extents: a
-  // function of the state alone (same run for the same thread count, restarts included).
+  // function of the state alone (the same run on any thread count, restarts included).
   const double ext[3] = {hi.x - lo.x, hi.y - lo.y, hi.z - lo.z};
   int ax[3] = {0, 1, 2};
   std::stable_sort(ax, ax + 3, [&](int a, int b) { return ext[a] < ext[b]; });
@@ -1650,6 +1652,11 @@ void Simulation::rebuild_team(int tid, B& barrier) {
   // Reference positions of the displacement test, for this thread's particles.
   std::copy(pos_.begin() + part_split_[tid], pos_.begin() + part_split_[tid + 1], xref_.begin() + part_split_[tid]);
   barrier();
+  if (T > 1) {  // the particles the rows of two or more threads write to (every fseen_ is set)
+    foreign_mark_shared(part_split_[tid], part_split_[tid + 1]);
+    barrier();
+    foreign_split(tid);  // (the step's barrier after the rebuild: before the pair loop)
+  }
   if (tid == 0) {
     if (!carried_.empty()) end_unmatched(logging);
     list_valid_ = true;
@@ -1783,7 +1790,7 @@ void Simulation::partition_particles() {
     // starts on a cache line (8 Vec3 = 3 lines; the arrays are aligned): the vectorised loops
     // over it (part D, wall candidates) then load and store whole lines (from the middle of a
     // line, most 64-byte accesses straddle two).
-    split_by_cost(part_split_, nthreads_, N, cost, shared ? &share_p_ : nullptr, given_p_, 8);
+    split_by_cost(part_split_, nthreads_, N, cost, shared ? &share_p_ : nullptr, given_p_, kBlock);
     row_cost_.resize(N);
   }
 }
@@ -1792,7 +1799,7 @@ void Simulation::partition_rows() {
   const std::size_t N = pos_.size();
   if (nthreads_ > 1)
     split_by_cost(row_split_, nthreads_, N, [&](std::size_t i) { return row_cost_[i]; },
-                  fixed_shares_ || scene_.balance == Balance::Measured ? &share_r_ : nullptr, given_r_);
+                  fixed_shares_ || scene_.balance == Balance::Measured ? &share_r_ : nullptr, given_r_, kBlock);
   for (int q = 0; q < nthreads_ && nthreads_ > 1; ++q) {
     fbuf_[q].resize(N);
     tbuf_[q].resize(N);
@@ -1801,6 +1808,7 @@ void Simulation::partition_rows() {
   foreign_.resize(nthreads_);
   fsplit_.resize(nthreads_);
   fseen_.resize(nthreads_);
+  shared_.resize(N);
 }
 
 void Simulation::build_foreign() {
@@ -1808,10 +1816,16 @@ void Simulation::build_foreign() {
   foreign_.resize(T);
   fsplit_.resize(T);
   fseen_.resize(T);
-  for (int t = 0; t < T; ++t) build_foreign_of(t);
+  shared_.assign(pos_.size(), 0);
+  bool valid = true;
+  for (int t = 0; t < T; ++t) valid &= build_foreign_of(t);
+  if (T > 1 && valid) {
+    foreign_mark_shared(0, pos_.size());
+    for (int t = 0; t < T; ++t) foreign_split(t);
+  }
 }
 
-void Simulation::build_foreign_of(int t) {
+bool Simulation::build_foreign_of(int t) {
   const int T = nthreads_;
   const std::size_t N = pos_.size();
   if (T < 2 || row_split_.size() != static_cast<std::size_t>(T) + 1 ||
@@ -1819,7 +1833,7 @@ void Simulation::build_foreign_of(int t) {
       static_cast<std::size_t>(row_split_[T]) != N) {  // no valid list: the next step rebuilds
     foreign_[t].clear();
     fsplit_[t].assign(T + 1, 0);
-    return;
+    return false;
   }
   foreign_begin(t);
   for (int i = row_split_[t]; i < row_split_[t + 1]; ++i) {
@@ -1827,6 +1841,24 @@ void Simulation::build_foreign_of(int t) {
     for (int k = row_[i]; k < row_[i + 1]; ++k) foreign_add(t, nbr_[k]);
   }
   foreign_end(t);
+  return true;
+}
+
+void Simulation::foreign_mark_shared(std::size_t p0, std::size_t p1) {
+  for (std::size_t j = p0; j < p1; ++j) {
+    int n = 0;
+    for (int t = 0; t < nthreads_; ++t) n += fseen_[t][j];
+    shared_[j] = n > 1;
+  }
+}
+
+void Simulation::foreign_split(int t) {
+  auto& out = foreign_[t];
+  out.erase(std::remove_if(out.begin(), out.end(), [&](std::int32_t j) { return shared_[j] != 0; }), out.end());
+  auto& fs = fsplit_[t];
+  fs.assign(nthreads_ + 1, 0);
+  for (int u = 0; u <= nthreads_; ++u)
+    fs[u] = static_cast<int>(std::lower_bound(out.begin(), out.end(), part_split_[u]) - out.begin());
 }
 
 void Simulation::foreign_begin(int t) {
@@ -1834,14 +1866,7 @@ void Simulation::foreign_begin(int t) {
   fseen_[t].assign(pos_.size(), 0);
 }
 
-void Simulation::foreign_end(int t) {
-  auto& out = foreign_[t];
-  auto& fs = fsplit_[t];
-  std::sort(out.begin(), out.end());
-  fs.assign(nthreads_ + 1, 0);
-  for (int u = 0; u <= nthreads_; ++u)
-    fs[u] = static_cast<int>(std::lower_bound(out.begin(), out.end(), part_split_[u]) - out.begin());
-}
+void Simulation::foreign_end(int t) { std::sort(foreign_[t].begin(), foreign_[t].end()); }
 
 void Simulation::end_unmatched(bool logging) {
   // A contact whose pair left the list (it separated by more than the skin within one
@@ -1859,7 +1884,7 @@ void Simulation::end_unmatched(bool logging) {
     const Vec3 d = pos_[i] - pos_[j];
     const Vec3 n = d * (1.0 / norm(d));
     const Vec3 vrel = (vel_[i] - vel_[j]) - cross(rad_[i] * omg_[i] + rad_[j] * omg_[j], n);
-    EnergyAcc& acc = acc_[0];
+    EnergyAcc& acc = racc_;
     LogHist none{};
     LogHist& l = c.l ? *c.l : none;
     ContactHist& h = *c.h;
@@ -1875,6 +1900,7 @@ void Simulation::end_unmatched(bool logging) {
       tev_[0].push_back({l.t_start, t_rebuild_, l.ed_n, l.ed_t, l.e_coll, l.f_peak,
                          l.d_peak, c.id_a, c.id_b, static_cast<std::int16_t>(spc_[i]),
                          static_cast<std::int16_t>(spc_[j]), static_cast<std::int16_t>(p.log_type)});
+    if (logging && p.log_type >= 0) tkey_[0].push_back(kKeyRebuild | tkey_[0].size());
   }
 }
 
@@ -1888,6 +1914,9 @@ void Simulation::pair_forces(int tid, double t) {
   // entries (foreign_) the owner adds in part D. A particle's cache lines are then written by
   // one core only (thread 0 writing other threads' particles made their lines move between
   // the cores every step), and no whole buffer is swept (one thread: everything direct).
+  // A particle that other threads' rows write to as well (shared_) gets each contribution
+  // logged instead (log_to), for its owner to replay in thread order: every particle's force
+  // is then its contributions summed in list order, as one thread sums them.
   //
   // Three stages per batch of up to kBatch candidate entries, taken across rows:
   //  (1) per chunk of a row's list entries, a branch-free pass computes every distance and
@@ -1912,7 +1941,28 @@ void Simulation::pair_forces(int tid, double t) {
   const unsigned p0 = static_cast<unsigned>(part_split_[tid]);
   const unsigned pn = static_cast<unsigned>(part_split_[tid + 1]) - p0;
   auto own = [&](int j) { return static_cast<unsigned>(j) - p0 < pn; };
-  EnergyAcc acc = acc_[tid];  // local copy (registers), written back at the end
+  // A particle that other threads' rows write to as well: its contributions are logged for
+  // its owner (shared_, flog_; never with one thread).
+  const std::uint8_t* const shared = direct ? nullptr : shared_.data();
+  FLogBuf* const logs = direct ? nullptr : &flog_[static_cast<std::size_t>(tid) * nthreads_];
+  auto log_to = [&](int j, const Vec3& f, const Vec3& tq, double r) __attribute__((noinline)) {
+    int q = 0;
+    while (j >= part_split_[q + 1]) ++q;
+    logs[q].push_back(FLog{j, f, tq, r});
+  };
+  // The energies of the rows of block b (kBlock rows) go to pacc_[b] (a local copy while its
+  // rows are applied): the block's sum is made in list order by one thread.
+  EnergyAcc* const bacc = pacc_.data();
+  int blk = -1;
+  EnergyAcc acc;
+  auto to_block = [&](int i) {
+    const int b = i >> kBlockShift;
+    if (b == blk) return;
+    if (blk >= 0) bacc[blk] = acc;
+    blk = b;
+    acc = bacc[b];
+  };
+
   const Vec3* x = pos_.data();
   const Vec3* v = vel_.data();
   const Vec3* w = omg_.data();
@@ -1923,7 +1973,9 @@ void Simulation::pair_forces(int tid, double t) {
   HistPool& P = pool_[tid];
   const double dt = dt_;
   const int r0 = row_split_[tid], r1 = row_split_[tid + 1];
+  KeyBuf& keys = tkey_[tid];
   if (!direct) {
+    for (int q = 0; q < nthreads_; ++q) logs[q].clear();
     // This thread's buffer slots (the other threads' particles its rows write to) are zeroed
     // here by their writer, not by their owner after it has read them in part D: the owner
     // then only reads the lines (one transfer between the cores), where reading and then
@@ -1959,6 +2011,13 @@ void Simulation::pair_forces(int tid, double t) {
   } row;
   auto flush_row = [&](RowAcc& r) {
     if (r.cur < 0) return;
+    if (!direct && shared[r.cur]) [[unlikely]] {
+      log_to(r.cur, r.fi, r.ti, r.rolli);
+      r.fi = Vec3{};
+      r.ti = Vec3{};
+      r.rolli = 0;
+      return;
+    }
     const bool o = own(r.cur);
     (o ? fo : ff)[r.cur] += r.fi;
     if constexpr (F::tangential) (o ? to : tf)[r.cur] += r.ti;
@@ -2023,6 +2082,7 @@ void Simulation::pair_forces(int tid, double t) {
       if (i != ra.cur) {
         flush_row(ra);
         ra.cur = i;
+        to_block(i);
       }
       const double ri = rad[i], rj = rad[j];
       const double sr = ri + rj;
@@ -2044,6 +2104,7 @@ void Simulation::pair_forces(int tid, double t) {
                                    id_[i], id_[j], static_cast<std::int16_t>(sp[i]),
                                    static_cast<std::int16_t>(sp[j]),
                                    static_cast<std::int16_t>(p.log_type)});
+              keys.push_back(kKeyPair | static_cast<std::uint64_t>(k));
             }
           }
         }
@@ -2056,18 +2117,26 @@ void Simulation::pair_forces(int tid, double t) {
       }
       const Vec3 force =
           apply_step<F>(S, m, first[m], pm[m]->m_R, t, P.h[q], F::log ? &P.l[q] : nullptr, acc);
-      const bool oj = own(j);
       ra.fi += force;
-      (oj ? fo : ff)[j] -= force;
+      Vec3 tj{};
+      double rj_roll = 0;
       if constexpr (F::tangential) {
         const Vec3 c{S.cx[m], S.cy[m], S.cz[m]};
         ra.ti -= ri * c;
-        (oj ? to : tf)[j] -= rj * c;
+        tj = rj * c;
       }
       if constexpr (F::rolling) {
         const double mr = pm[m]->mu_r * std::fabs(S.fn[m]);
         ra.rolli += mr * ri;
-        (oj ? ro : rf)[j] += mr * rj;
+        rj_roll = mr * rj;
+      }
+      if (!direct && shared[j]) [[unlikely]] {
+        log_to(j, -force, -tj, rj_roll);  // (a - b is a + (-b): the same bits in the replay)
+      } else {
+        const bool oj = own(j);
+        (oj ? fo : ff)[j] -= force;
+        if constexpr (F::tangential) (oj ? to : tf)[j] -= tj;
+        if constexpr (F::rolling) (oj ? ro : rf)[j] += rj_roll;
       }
       ++m;
     }
@@ -2139,7 +2208,7 @@ void Simulation::pair_forces(int tid, double t) {
   }
   process();
   flush_row(row);
-  acc_[tid] = acc;
+  if (blk >= 0) bacc[blk] = acc;
 }
 
 template <class F>
@@ -2170,6 +2239,7 @@ void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double
             tev_[tid].push_back({l.t_start, t, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak,
                                  id_[i], -1 - slot, static_cast<std::int16_t>(s), -1,
                                  static_cast<std::int16_t>(p.log_type)});
+            tkey_[tid].push_back(kKeyWall | (static_cast<std::uint64_t>(i) << 8) | static_cast<std::uint64_t>(slot));
           }
         }
       }
@@ -2243,7 +2313,7 @@ void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double
 
 template <class F>
 void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, double om,
-                                  EnergyAcc& acc, double& excursion) {
+                                  EnergyAcc* bacc, double& excursion) {
   // wall_forces for the shell and the two end caps, in three stages per batch of particles:
   // (1) per particle, in slot order, the geometry of each wall it may touch (wall_forces'
   // tests and expressions) and the gathered inputs of each touching contact; (2) the contact
@@ -2275,6 +2345,10 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
     std::uint32_t mask = 0;
     Vec3 f{}, tq{};
     double roll = 0;
+    // The energies of the particles of block b go to bacc[b] (a local copy while they are
+    // applied; Simulation::wacc_).
+    int blk = -1;
+    EnergyAcc acc;
     auto flush = [&]() {
       if (cur < 0) return;
       wmask_[cur] = mask;
@@ -2291,6 +2365,11 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
         flush();
         cur = c.i;
         mask = wmask_[cur];
+        if (const int b = cur >> kBlockShift; b != blk) {
+          if (blk >= 0) bacc[blk] = acc;
+          blk = b;
+          acc = bacc[b];
+        }
       }
       ContactHist& h = whist_[static_cast<std::size_t>(c.i) * nslots_ + c.slot];
       LogHist* lh = F::log ? &wlog_[static_cast<std::size_t>(c.i) * nslots_ + c.slot] : nullptr;
@@ -2300,10 +2379,13 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
         mask &= ~(1u << c.slot);
         if constexpr (F::log) {
           if (c.p->log_type >= 0)
+          {
             tev_[tid].push_back({lh->t_start, t, lh->ed_n, lh->ed_t, lh->e_coll, lh->f_peak,
                                  lh->d_peak, id_[c.i], -1 - c.slot,
                                  static_cast<std::int16_t>(spc_[c.i]), -1,
                                  static_cast<std::int16_t>(c.p->log_type)});
+            tkey_[tid].push_back(kKeyWall | (static_cast<std::uint64_t>(c.i) << 8) | static_cast<std::uint64_t>(c.slot));
+          }
         }
         continue;
       }
@@ -2321,6 +2403,7 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
       if constexpr (F::rolling) roll += c.p->mu_r * std::fabs(S.fn[u]) * r;
     }
     flush();
+    if (blk >= 0) bacc[blk] = acc;
     ni = 0;
     m = 0;
   };
@@ -2372,10 +2455,10 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
 // One parallel region for n steps. Per step: (A) first half kick + drift of the thread's
 // particles, zeroing their force slots; barrier; rebuild if any particle moved more than
 // skin/2 (one thread); (C) pair forces of the thread's rows into its buffer; barrier;
-// (D) reduction of the buffers for the thread's particles (in thread order), walls,
+// (D) the buffers and logs for the thread's particles (the logs in thread order), walls,
 // gravity, rolling resistance, final half kick. D and the next A touch only the thread's own
 // particles, so two barriers a step suffice (and one loop does both: part_d_impl). Events and energies are gathered per thread and
-// processed after the region, in thread order (deterministic).
+// processed after the region (energies by block, events merged: the order of one thread).
 template <class F>
 void Simulation::run_steps(std::int64_t n) {
   if (!list_valid_) {
@@ -2388,6 +2471,9 @@ void Simulation::run_steps(std::int64_t n) {
     if (fbuf_[q].size() != N) { fbuf_[q].assign(N, Vec3{}); tbuf_[q].assign(N, Vec3{}); rbuf_[q].assign(N, 0.0); }
   }
   if (wcand_.size() != static_cast<std::size_t>(nthreads_)) wcand_.resize(nthreads_);
+  // The energy blocks (zero between regions: process_events).
+  pacc_.resize((N >> kBlockShift) + 1);
+  wacc_.resize((N >> kBlockShift) + 1);
   for (auto& c : wcand_)
     if (c.size() != N) c.resize(N);
   const Vec3 g = scene_.effects.gravity ? scene_.gravity : Vec3{};
@@ -2453,11 +2539,20 @@ void Simulation::run_steps(std::int64_t n) {
             if constexpr (F::rolling) roll_[i] += rq[i];
           }
         }
+        // The contributions to this thread's shared particles, in thread order (each log
+        // in list order): the sums one thread makes (shared_).
+        for (int q = 0; q < nthreads_; ++q) {
+          for (const FLog& e : flog_[static_cast<std::size_t>(q) * nthreads_ + tid]) {
+            frc_[e.j] += e.f;
+            if constexpr (F::tangential) trq_[e.j] += e.t;
+            if constexpr (F::rolling) roll_[e.j] += e.r;
+          }
+        }
         mark(pt.reduce);
       }
       if (nslots_ > 0) {
-        EnergyAcc acc = acc_[tid];  // local copies, written back (false sharing)
-        double exc = texc_[tid].v;
+        EnergyAcc* const bacc = wacc_.data();  // per block of particles (wacc_)
+        double exc = texc_[tid].v;  // local copy, written back (false sharing)
         if (scene_.mill.enabled && scene_.planes.empty()) {
           // Mill only: only the particles wall_candidates picks are visited.
           const auto& m = scene_.mill;
@@ -2466,23 +2561,23 @@ void Simulation::run_steps(std::int64_t n) {
           const bool batched = !scene_.effects.lifters;  // shell and caps only: wall_forces_mill
           int* const cand = wcand_[tid].data();
           const int nc = wall_candidates(p0, p1, pos_.data(), rad_.data(), wmask_.data(), R, Rl, hl, cand);
-          if (batched) wall_forces_mill<F>(cand, nc, tid, tt, om, acc, exc);
+          if (batched) wall_forces_mill<F>(cand, nc, tid, tt, om, bacc, exc);
           else
-            for (int u = 0; u < nc; ++u) wall_forces<F>(cand[u], tid, tt, om, ph, acc, exc);
+            for (int u = 0; u < nc; ++u) wall_forces<F>(cand[u], tid, tt, om, ph, bacc[cand[u] >> kBlockShift], exc);
         } else {
-          for (int i = p0; i < p1; ++i) wall_forces<F>(i, tid, tt, om, ph, acc, exc);
+          for (int i = p0; i < p1; ++i) wall_forces<F>(i, tid, tt, om, ph, bacc[i >> kBlockShift], exc);
         }
-        acc_[tid] = acc;
         texc_[tid].v = exc;
         mark(pt.walls);
       }
       // Gravity, rolling resistance, (kick) the second half kick, (next) the next step's part A.
-      double droll = 0;
+      // Per block of kBlock particles: its rolling dissipation (a vector reduction in the
+      // kernels) into wacc_, the same sum whichever thread makes it.
       const int mode = kick ? (next ? 2 : 1) : 0;
       double (*const fn)(int, int, Vec3, double, double, IntegArrays, double*) =
           F::rolling ? (mode == 2 ? part_d_r2 : mode == 1 ? part_d_r1 : part_d_r0)
                      : (mode == 2 ? part_d_n2 : mode == 1 ? part_d_n1 : part_d_n0);
-      double maxd;
+      double maxd = 0;
       // Mode 2 with a vector kernel (the same bits): blocks of its width, the tail with the loop.
       std::remove_const_t<decltype(fn)> blocks = nullptr;
       int width = 1;
@@ -2495,15 +2590,18 @@ void Simulation::run_steps(std::int64_t n) {
         width = 4;
       }
 #endif
-      if (blocks) {
-        const int b1 = p0 + (p1 - p0) / width * width;
-        maxd = blocks(p0, b1, g, hdt, dt, arrays(), &droll);
-        maxd = std::max(maxd, fn(b1, p1, g, hdt, dt, arrays(), &droll));
-      } else {
-        maxd = fn(p0, p1, g, hdt, dt, arrays(), &droll);
+      for (int b0 = p0; b0 < p1; b0 += kBlock) {
+        const int e = std::min(b0 + kBlock, p1);
+        double* const droll = &wacc_[b0 >> kBlockShift].d_rolling;
+        if (blocks) {
+          const int b1 = b0 + (e - b0) / width * width;
+          maxd = std::max(maxd, blocks(b0, b1, g, hdt, dt, arrays(), droll));
+          maxd = std::max(maxd, fn(b1, e, g, hdt, dt, arrays(), droll));
+        } else {
+          maxd = std::max(maxd, fn(b0, e, g, hdt, dt, arrays(), droll));
+        }
       }
       if (next) tdisp_[tid].v = maxd;
-      troll_[tid].v += droll;
       mark(pt.integrate);
     };
     if (init) {
@@ -2564,19 +2662,48 @@ void Simulation::run_steps(std::int64_t n) {
 }
 
 void Simulation::process_events() {
-  for (int q = 0; q < nthreads_; ++q) {
-    const EnergyAcc& a = acc_[q];
-    energy_.d_normal += a.d_normal;
-    energy_.d_tangential += a.d_tangential;
-    energy_.d_sliding += a.d_sliding;
-    energy_.w_wall += a.w_wall;
-    energy_.d_rolling += troll_[q].v;
-    torque_int_ += a.torque;
-    acc_[q] = EnergyAcc{};
-    troll_[q].v = 0;
-    max_excursion_ = std::max(max_excursion_, texc_[q].v);
-    for (const auto& e : tev_[q]) emit(q, e);
+  // The blocks' energy sums in block order (pairs, then walls and rolling resistance, then
+  // the rebuilds): the same totals for every thread count and partition.
+  EnergyAcc a;
+  for (EnergyAcc& b : pacc_) {
+    a.add(b);
+    b = EnergyAcc{};
+  }
+  for (EnergyAcc& b : wacc_) {
+    a.add(b);
+    b = EnergyAcc{};
+  }
+  a.add(racc_);
+  racc_ = EnergyAcc{};
+  energy_.d_normal += a.d_normal;
+  energy_.d_tangential += a.d_tangential;
+  energy_.d_sliding += a.d_sliding;
+  energy_.w_wall += a.w_wall;
+  energy_.d_rolling += a.d_rolling;
+  torque_int_ += a.torque;
+  for (int q = 0; q < nthreads_; ++q) max_excursion_ = std::max(max_excursion_, texc_[q].v);
+  // The threads' events merged by (t_end, key): each buffer is in that order (a thread's
+  // steps in turn; per step the rebuild's ends, its rows' in list order, its particles' walls
+  // in particle and slot order; the threads' rows and particles in thread order), and no two
+  // events of a step share a key, so the merge is the order of one thread.
+  const int T = nthreads_;
+  std::vector<std::size_t>& at = merge_at_;
+  at.assign(T, 0);
+  for (;;) {
+    int best = -1;
+    for (int q = 0; q < T; ++q) {
+      if (at[q] == tev_[q].size()) continue;
+      if (best < 0) { best = q; continue; }
+      const ContactEvent& e = tev_[q][at[q]];
+      const ContactEvent& b = tev_[best][at[best]];
+      if (e.t_end < b.t_end || (e.t_end == b.t_end && tkey_[q][at[q]] < tkey_[best][at[best]])) best = q;
+    }
+    if (best < 0) break;
+    emit(best, tev_[best][at[best]++]);
+  }
+  for (int q = 0; q < T; ++q) {
     tev_[q].clear();
+    tkey_[q].clear();
   }
 }
 

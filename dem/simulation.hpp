@@ -5,8 +5,10 @@
 //
 // One kernel instantiation (dem/contact.hpp Flags<>) is chosen per step() call from the
 // scene's effects; inside, no virtual call, no map lookup, no allocation per contact.
-// Threads: OpenMP over rows of the half neighbour list with per-thread force buffers, reduced
-// in a fixed order, so the same thread count gives the same run.
+// Threads: OpenMP over rows of the half neighbour list with per-thread force buffers; every
+// sum is made in the order one thread makes it (a particle's force in list order, energies
+// per block of rows or particles, events merged), so a run gives the same bits on any number
+// of threads and under any partition.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -172,7 +174,9 @@ class Simulation {
   double max_excursion() const { return max_excursion_; }
   double mass_of_species(int s) const { return spmass_[s]; }
   int threads() const { return nthreads_; }
-  // Change the thread count (the next step rebuilds the list and its partition).
+  // Change the thread count (the next step rebuilds the list and its partition: the run
+  // goes on correctly, but the rebuild falls at another step than it would have, so not bit
+  // for bit; import_state into a Simulation of another thread count keeps the list).
   void set_threads(int threads);
   const Scene& scene() const { return scene_; }
   // The step loop's integration kernel: blocks of 8 particles with AVX-512 intrinsics, of 4
@@ -198,8 +202,8 @@ class Simulation {
 
   // Checkpoints (dem/state.hpp; defined in dem/state.cpp). Call between step() calls.
   // import_state: into a Simulation made from the same scene; spec receives the events of a
-  // state that was sampling (begin_sampling with the saved window). Same thread count: the
-  // run continues bit for bit.
+  // state that was sampling (begin_sampling with the saved window). The run continues bit for
+  // bit, on any thread count (the list is kept; another thread count: a new partition).
   void export_state(SimulationState& s) const;
   void import_state(const SimulationState& s, Spectrum* spec = nullptr);
   // Numerical guards (dem/state.hpp): true and the fault (with a hint) if a position, velocity
@@ -217,7 +221,7 @@ class Simulation {
   // The same for the candidates cand[0..nc) of a mill without lifters or planes, their contacts
   // computed in batches (contact_step), applied in wall_forces' order: the same bits.
   template <class F> void wall_forces_mill(const int* cand, int nc, int tid, double t, double om,
-                                           EnergyAcc& acc, double& excursion);
+                                           EnergyAcc* bacc, double& excursion);
   void rebuild();                 // outside a parallel region
   // By every thread of the caller's parallel region, with its barrier (TeamBarrier).
   template <class B> void rebuild_team(int tid, B& barrier);
@@ -323,19 +327,40 @@ class Simulation {
   std::vector<std::vector<std::int32_t>> foreign_;
   std::vector<std::vector<int>> fsplit_;
   void build_foreign();           // every thread's entries (one thread)
-  void build_foreign_of(int t);   // thread t's entries
+  bool build_foreign_of(int t);   // thread t's entries (false: no valid list)
   // Thread t's foreign list in three parts (build_foreign_of, and the rebuild's pool refill,
   // which walks the same rows): cleared, each row particle and neighbour added, sorted and
   // split by owner.
   void foreign_begin(int t);
+  // Marks every particle thread t's rows write to (fseen_[t]: own ones too, for shared_);
+  // lists those another thread owns.
   void foreign_add(int t, int j) {
-    if ((j < part_split_[t] || j >= part_split_[t + 1]) && !fseen_[t][j]) {
+    if (!fseen_[t][j]) {
       fseen_[t][j] = 1;
-      foreign_[t].push_back(j);
+      if (j < part_split_[t] || j >= part_split_[t + 1]) foreign_[t].push_back(j);
     }
   }
   void foreign_end(int t);
+  // After every thread's foreign_end (a barrier): shared_ of the particles [p0, p1) (those
+  // that the rows of two or more threads write to), then (another barrier) thread t's list
+  // without the shared ones, split by owner (foreign_split).
+  void foreign_mark_shared(std::size_t p0, std::size_t p1);
+  void foreign_split(int t);
   std::vector<std::vector<std::uint8_t>> fseen_;  // scratch of build_foreign_of, per thread
+  // Particles that the rows of two or more threads write to (2+ threads): every pair force
+  // contribution to one of them is logged by its writer (flog_[writer * T + owner], in list
+  // order) and replayed by the owner in thread order, so its force is the sum of its
+  // contributions in list order, the sum one thread makes (the other particles' sums are made
+  // by one thread, straight or into its buffer). A particle's force is then independent of
+  // the thread count and partition.
+  std::vector<std::uint8_t> shared_;
+  struct FLog {
+    std::int32_t j;
+    Vec3 f, t;
+    double r;
+  };
+  struct alignas(64) FLogBuf : std::vector<FLog> {};
+  std::vector<FLogBuf> flog_;
   std::vector<double> row_cost_;  // scratch of the row partition
   std::vector<double> pcost_;     // scratch of the particle partition (set in the permute)
   // Balance::Measured: each thread's target share of the particle and row work (sum 1), the
@@ -345,15 +370,28 @@ class Simulation {
   void update_shares();
   std::vector<std::vector<Vec3>> fbuf_, tbuf_;
   std::vector<std::vector<double>> rbuf_;
-  std::vector<EnergyAcc> acc_;
-  // Per-thread event buffers and scalars, each on its own cache line (false sharing).
+  // Energy sums per block of kBlock rows (pair loop: pacc_) and of kBlock particles (walls,
+  // rolling resistance: wacc_), and of the rebuilds (racc_). The thread partitions split at
+  // multiples of kBlock, so one thread sums a block, in list (particle) order; the blocks are
+  // added in block order after each region (process_events): the totals are independent of
+  // the thread count and partition. Each on its own cache line.
+  static constexpr int kBlockShift = 6, kBlock = 1 << kBlockShift;
+  std::vector<EnergyAcc> pacc_, wacc_;
+  EnergyAcc racc_;
+  // Per-thread event buffers and scalars, each on its own cache line (false sharing). Each
+  // event has a key (tkey_, in parallel): its phase in the step (rebuild, pair, wall) and
+  // place (list entry, particle and slot, order of the rebuild's ends); process_events merges
+  // the threads' buffers by (t_end, key), the order one thread makes.
   struct alignas(64) EventBuf : std::vector<ContactEvent> {};
+  struct alignas(64) KeyBuf : std::vector<std::uint64_t> {};
+  std::vector<KeyBuf> tkey_;
+  std::vector<std::size_t> merge_at_;  // scratch of process_events
   struct alignas(64) PaddedDouble {
     double v = 0;
     PaddedDouble(double x = 0) : v(x) {}
   };
   std::vector<EventBuf> tev_;
-  std::vector<PaddedDouble> tdisp_, texc_, troll_;
+  std::vector<PaddedDouble> tdisp_, texc_;
   std::vector<PhaseTimes> phase_;
   // Rebuild scratch (kept, no allocation per step).
   std::vector<std::int32_t> cell_of_, cell_start_, order_, carried_start_;

@@ -127,15 +127,38 @@ void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
   row_ = s.row;
   nbr_ = s.nbr;
   const bool logging = logs_contacts();
-  row_split_ = s.row_split;
-  part_split_ = s.part_split;
-  // History into the pools of the saved partition, in list order (as a rebuild fills them).
+  // The saved list is used as it is (its order is the order of every sum). Its partition is
+  // kept when it was made for this thread count; otherwise (another thread count, or a state
+  // saved before the partitions split at multiples of kBlock) a new one is made for this
+  // team: rows and particles in equal counts at multiples of kBlock (the measured balance
+  // moves it at the next rebuild). The results do not depend on the partition, so the run
+  // continues bit for bit as it would have on the saved thread count.
+  const int T = nthreads_;
+  auto fits = [&](const std::vector<int>& sp) {
+    if (sp.size() != static_cast<std::size_t>(T) + 1 || sp.front() != 0 || static_cast<std::size_t>(sp.back()) != N)
+      return false;
+    for (std::size_t q = 1; q < sp.size(); ++q)
+      if (sp[q] < sp[q - 1] || (sp[q] % kBlock != 0 && static_cast<std::size_t>(sp[q]) != N)) return false;
+    return true;
+  };
+  if (s.threads == T && fits(s.row_split) && fits(s.part_split)) {
+    row_split_ = s.row_split;
+    part_split_ = s.part_split;
+  } else {
+    row_split_.assign(T + 1, static_cast<int>(N));
+    row_split_[0] = 0;
+    for (int q = 1; q < T; ++q) {
+      const std::size_t b = (N * q / T + kBlock / 2) / kBlock * kBlock;
+      row_split_[q] = std::clamp(static_cast<int>(std::min(b, N)), row_split_[q - 1], static_cast<int>(N));
+    }
+    part_split_ = row_split_;
+  }
+  // History into the pools of the partition, in list order (as a rebuild fills them).
   hidx_.assign(nbr_.size(), -1);
-  const std::size_t nt_saved = row_split_.empty() ? 0 : row_split_.size() - 1;
-  if (pool_.size() < std::max<std::size_t>(nt_saved, nthreads_)) pool_.resize(std::max<std::size_t>(nt_saved, nthreads_));
+  if (pool_.size() < static_cast<std::size_t>(T)) pool_.resize(T);
   for (auto& P : pool_) P.clear();
-  if (s.list_valid && nt_saved > 0 && static_cast<std::size_t>(row_split_.back()) + 1 == row_.size())
-    for (std::size_t t = 0; t < nt_saved; ++t) {
+  if (s.list_valid)
+    for (int t = 0; t < T; ++t) {
       HistPool& P = pool_[t];
       for (int i = row_split_[t]; i < row_split_[t + 1]; ++i)
         for (int k = row_[i]; k < row_[i + 1]; ++k) {
@@ -146,20 +169,15 @@ void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
         }
     }
   for (int q = 0; q < nthreads_; ++q) {
-    acc_[q] = EnergyAcc{};
     tev_[q].clear();
-    tdisp_[q].v = texc_[q].v = troll_[q].v = 0.0;
+    tkey_[q].clear();
+    for (int r = 0; r < nthreads_; ++r) flog_[static_cast<std::size_t>(q) * nthreads_ + r].clear();
+    tdisp_[q].v = texc_[q].v = 0.0;
     if (nthreads_ > 1) { fbuf_[q].assign(N, Vec3{}); tbuf_[q].assign(N, Vec3{}); rbuf_[q].assign(N, 0.0); }
   }
   forces_valid_ = s.forces_valid;
-  // The saved list is used as it is (same summation order). With another thread count the
-  // partition differs: the next step rebuilds (history is carried by particle ids), so the run
-  // continues correctly but not bit for bit.
-  const bool partition_ok = s.threads == nthreads_ &&
-                            row_split_.size() == static_cast<std::size_t>(nthreads_) + 1 &&
-                            part_split_.size() == static_cast<std::size_t>(nthreads_) + 1;
-  list_valid_ = s.list_valid && partition_ok;
-  build_foreign();  // the buffers' entries of the saved partition
+  list_valid_ = s.list_valid;
+  build_foreign();  // the buffers' entries and shared particles of the partition
   if (spec != nullptr && s.sampling) begin_sampling(spec, s.t_sample0, s.window_len, s.raw);
   else sampling_ = false;
 }

@@ -3,7 +3,7 @@
 // procedure (dem/run.hpp run_mill) need to continue bit-identically, as plain arrays. The
 // apps layer writes it to HDF5 (apps/checkpoint.hpp); dem/ never writes files.
 //
-// Bit-identical continuation (same thread count). A step chunk of Simulation::step() leaves
+// Bit-identical continuation (on any thread count: Simulation::import_state). A step chunk of Simulation::step() leaves
 // the per-thread force buffers and energy accumulators zero and the events processed, so a
 // chunk boundary is a clean cut. What the next chunk reads, and is saved here:
 //   - the particle arrays in their current (cell-sorted) order, including the forces and

@@ -8,6 +8,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <set>
 
 #include "dem/run.hpp"
 #include "dem/state.hpp"
@@ -149,22 +150,146 @@ TEST(Restart, SimulationStateContinuesBitForBit) {
   expect_same_spectrum(sa, sc2);
 }
 
-// With another thread count the state still imports (the list is rebuilt, history carried):
-// the run continues physically (same particle count, contacts kept), not bit for bit.
-TEST(Restart, OtherThreadCountRebuildsAndContinues) {
+// The force on a particle is the sum of its contributions in list order whatever the thread
+// partition (those written by two threads' rows are logged and replayed by the owner in
+// thread order: Simulation::shared_), the energies are summed per block of 64 rows or
+// particles in block order, and the events are merged in the order one thread makes: a run
+// gives the same bits on 1, 2, 3 and 5 threads, under the work estimate, under skewed fixed
+// shares, and under the measured balance (whose split follows the timings). The quick drum
+// from insertion (settling, rotation) through sampling, with impact logging and spectra.
+TEST(Threads, SameBitsForEveryThreadCountAndPartition) {
+  // The quick drum with 600 beads of 2.5 mm and 6 balls (the partitions split at multiples of
+  // 64 particles: this bed gives them room to move).
+  Scene sc = short_drum();
+  {
+    const Scene k = kotake_scene(0.008, 6, 0.0025, 600);
+    sc.species = k.species;
+  }
+  struct Run {
+    AlignedVector<Vec3> x, v, w;
+    EnergyTotals e;
+    double torque = 0;
+    std::int64_t logged = 0, rebuilds = 0;
+    Spectrum spec;
+    std::set<std::vector<int>> splits;
+  };
+  auto run = [&](int th, Balance balance, const std::vector<double>& shares) {
+    Scene s = sc;
+    s.balance = balance;
+    Simulation sim(s, th);
+    if (!shares.empty()) sim.set_fixed_shares(shares);
+    Run r;
+    auto& splits = r.splits;
+    sim.insert_in_mill(s.seed);
+    for (int k = 0; k < 20; ++k) {
+      sim.step(100);
+      splits.insert(sim.row_split());
+    }
+    sim.start_rotation(sim.time());
+    sim.step(1000);
+    sim.init_spectrum(r.spec, 2);
+    sim.begin_sampling(&r.spec, sim.time(), 0.5 * 1500 * sim.dt(), false);
+    for (int k = 0; k < 15; ++k) {
+      sim.step(100);
+      splits.insert(sim.row_split());
+    }
+    sim.flush_open_contacts();
+    r.x = sim.positions();
+    r.v = sim.velocities();
+    r.w = sim.angular_velocities();
+    r.e = sim.energy();
+    r.torque = sim.torque_integral();
+    r.logged = sim.logged_contacts();
+    r.rebuilds = sim.rebuilds();
+    return r;
+  };
+  const Run ref = run(1, Balance::Work, {});
+  ASSERT_GT(total(ref.spec.impacts), 20.0);
+  ASSERT_GT(ref.e.d_rolling, 0.0);
+  struct Config {
+    int th;
+    Balance balance;
+    std::vector<double> shares;
+  };
+  std::set<std::vector<int>> seen;  // the row partitions the runs went through
+  for (const Config& c : {Config{2, Balance::Work, {}}, Config{2, Balance::Work, {0.2, 0.8}},
+                          Config{2, Balance::Work, {0.8, 0.2}}, Config{3, Balance::Work, {0.5, 0.2, 0.3}},
+                          Config{2, Balance::Measured, {}}, Config{3, Balance::Measured, {}},
+                          Config{5, Balance::Measured, {}}}) {
+    const Run r = run(c.th, c.balance, c.shares);
+    SCOPED_TRACE(::testing::Message() << c.th << " threads, measured " << (c.balance == Balance::Measured)
+                                      << ", shares " << c.shares.size());
+    std::printf("%d threads, measured %d, shares %zu: %zu row partitions:", c.th,
+                c.balance == Balance::Measured, c.shares.size(), r.splits.size());
+    for (const auto& sp : r.splits) {
+      std::printf(" (");
+      for (const int b : sp) std::printf(" %d", b);
+      std::printf(" )");
+    }
+    std::printf("\n");
+    seen.insert(r.splits.begin(), r.splits.end());
+    expect_same_vectors(r.x, ref.x, "positions");
+    expect_same_vectors(r.v, ref.v, "velocities");
+    expect_same_vectors(r.w, ref.w, "spins");
+    EXPECT_EQ(r.e.d_normal, ref.e.d_normal);
+    EXPECT_EQ(r.e.d_tangential, ref.e.d_tangential);
+    EXPECT_EQ(r.e.d_sliding, ref.e.d_sliding);
+    EXPECT_EQ(r.e.d_rolling, ref.e.d_rolling);
+    EXPECT_EQ(r.e.w_wall, ref.e.w_wall);
+    EXPECT_EQ(r.torque, ref.torque);
+    EXPECT_EQ(r.logged, ref.logged);
+    EXPECT_EQ(r.rebuilds, ref.rebuilds);
+    expect_same_spectrum(r.spec, ref.spec);
+  }
+  EXPECT_GE(seen.size(), 7u);  // (the fixed splits alone give 7; measured here: 9 and 10)
+}
+
+// A state imported with another thread count keeps its list (only the partition is made
+// anew), and the results do not depend on the partition: the run continues bit for bit as the
+// uninterrupted one, saved on 2 threads and continued on 1 and on 3, with contacts open and
+// the spectrum accumulating across the cut.
+TEST(Restart, OtherThreadCountContinuesBitForBit) {
   const Scene sc = short_drum();
+  const int chunks = 20, chunk = 50;
+  auto prepare = [&](Simulation& sim, Spectrum& spec) {
+    sim.insert_in_mill(sc.seed);
+    sim.step(2000);
+    sim.start_rotation(sim.time());
+    sim.step(1000);
+    sim.init_spectrum(spec, 2);
+    sim.begin_sampling(&spec, sim.time(), 0.5 * chunks * chunk * sim.dt(), false);
+  };
+  Simulation a(sc, 2);
+  Spectrum sa;
+  prepare(a, sa);
+  for (int k = 0; k < chunks; ++k) a.step(chunk);
+  a.flush_open_contacts();
   Simulation b(sc, 2);
-  b.insert_in_mill(sc.seed);
-  b.step(3000);
+  Spectrum sb;
+  prepare(b, sb);
+  for (int k = 0; k < chunks / 2; ++k) b.step(chunk);
   SimulationState st;
   b.export_state(st);
-  const std::size_t open = b.touching_contacts();
-  Simulation c(sc, 1);
-  c.import_state(st);
-  EXPECT_EQ(c.touching_contacts(), open);
-  c.step(1);
-  EXPECT_EQ(c.rebuilds(), b.rebuilds() + 1);  // rebuilt once for the new partition
-  EXPECT_EQ(c.size(), b.size());
+  ASSERT_GT(b.touching_contacts(), 3u) << "the cut should fall with contacts open";
+  for (const int th : {1, 3}) {
+    SCOPED_TRACE("continued on " + std::to_string(th) + " threads");
+    Spectrum sc2 = sb;
+    Simulation c(sc, th);
+    c.import_state(st, &sc2);
+    EXPECT_EQ(c.touching_contacts(), b.touching_contacts());
+    for (int k = 0; k < chunks / 2; ++k) c.step(chunk);
+    c.flush_open_contacts();
+    EXPECT_EQ(a.rebuilds(), c.rebuilds());  // no rebuild for the new partition
+    expect_same_vectors(a.positions(), c.positions(), "positions");
+    expect_same_vectors(a.velocities(), c.velocities(), "velocities");
+    expect_same_vectors(a.angular_velocities(), c.angular_velocities(), "angular velocities");
+    EXPECT_EQ(a.energy().d_normal, c.energy().d_normal);
+    EXPECT_EQ(a.energy().d_rolling, c.energy().d_rolling);
+    EXPECT_EQ(a.energy().w_wall, c.energy().w_wall);
+    EXPECT_EQ(a.logged_contacts(), c.logged_contacts());
+    expect_same_spectrum(sa, sc2);
+  }
+  EXPECT_GT(total(sa.impacts), 20.0);
 }
 
 // The neighbour list is built by the whole team (dem/simulation.cpp rebuild_team: each thread
@@ -181,7 +306,8 @@ TEST(Rebuild, TeamBuildsTheSameListAsOneThread) {
   for (const int th : {1, 3}) {
     Simulation c(sc, th);
     c.import_state(st);
-    c.step(1);  // rebuilt for the new partition before the step's forces
+    c.set_threads(th);  // (the list is kept on import: a rebuild, asked for)
+    c.step(1);  // rebuilt before the step's forces
     EXPECT_EQ(c.rebuilds(), b.rebuilds() + 1);
     c.export_state(th == 1 ? s1 : s3);
   }

@@ -55,7 +55,7 @@ TEST(QuickDrum, ContainmentLedgerSpectrum) {
   }
 }
 
-// 7c. Same seed (and thread count) -> the same spectrum, bit for bit; 2 threads too (a short
+// 7c. Same seed -> the same spectrum, bit for bit; 2 threads too (a short
 // stretch through the engine: the 2-thread run is the same code path).
 TEST(QuickDrum, SameSeedSameSpectrum) {
   Scene s = quick_drum_scene();
