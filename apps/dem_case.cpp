@@ -102,7 +102,7 @@ dem::Scene read_dem_scene(const io::Case& c) {
   s.dt_rayleigh_fraction = c.get_double("dem.dt_rayleigh_fraction", 0.2, Range::open_closed(0, 1));
   s.dt_limit_fraction = c.get_double("dem.dt_limit_fraction", 0.3, Range::open_closed(0, 1));
   s.skin = c.get_double("dem.skin", 0.0, Range::nonneg());
-  s.balance = c.get_choice("dem.balance", "work", {"work", "measured"}) == "measured" ? dem::Balance::Measured
+  s.balance = c.get_choice("dem.balance", "measured", {"work", "measured"}) == "measured" ? dem::Balance::Measured
                                                                                     : dem::Balance::Work;
   s.seed = static_cast<std::uint64_t>(c.get_int("dem.seed", 1, 0, std::numeric_limits<std::int64_t>::max()));
   // Mill.

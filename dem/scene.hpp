@@ -90,7 +90,7 @@ enum class Attraction { Allow, Clip };  // science.md §4: allow the attractive 
 //  Work      by an estimate from the state (list entries, contacts, wall contacts);
 //  Measured  the same estimate weighted by each thread's measured speed since the last
 //            rebuild: follows cores that run at different speeds (VMs, frequency scaling).
-//            (Work is the default.)
+//            The default.
 enum class Balance { Work, Measured };
 
 struct Procedure {
@@ -119,7 +119,7 @@ struct Scene {
   double dt_rayleigh_fraction = 0.2;  // used when dt == 0
   double dt_limit_fraction = 0.3;     // refuse dt > dt_limit_fraction * T_R (docs/accuracy.md: 0.4 biases k on 30-3)
   double skin = 0.0;                  // m, Verlet skin; 0: 0.5 * smallest diameter
-  Balance balance = Balance::Work;    // thread partition (2+ threads)
+  Balance balance = Balance::Measured;  // thread partition (2+ threads)
   std::uint64_t seed = 1;
   Procedure procedure;
   bool log_all_contacts = false;      // impact scenes: log media contacts too

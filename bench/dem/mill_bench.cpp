@@ -1,5 +1,5 @@
 // Throughput of the DEM engine on a Kotake mill (science.md §5) from a spun-up state:
-//   dem_mill_bench CASE STEPS REPEATS [off=EFFECT ...] [balance=measured] [skin=M[,M...]] [threads=N[,N...]]
+//   dem_mill_bench CASE STEPS REPEATS [off=EFFECT ...] [balance=measured|work] [skin=M[,M...]] [threads=N[,N...]]
 //                  [integration=portable|avx2|avx512] [prefetch=auto|on|off]
 // CASE: 30-3 | 20-3 | 10-3 | 5-3 | 30-6 | 3-1.5 | 3-1.5q (3-1.5 in a quarter of the drum's length). One simulation is prepared (insert, settle
 // PREP_SETTLE s, rotate PREP_SPIN s; defaults 0.3 and 0.5) and its state exported; every
@@ -118,6 +118,7 @@ int main(int argc, char** argv) {
     else if (off == "off=rolling") s.effects.rolling = false;
     else if (off == "off=impact_log") s.effects.impact_log = false;
     else if (off == "balance=measured") s.balance = Balance::Measured;
+    else if (off == "balance=work") s.balance = Balance::Work;
     else if (off.rfind("skin=", 0) == 0) { skins = list_of(off.substr(5)); continue; }
     else if (off.rfind("threads=", 0) == 0) { threads = list_of(off.substr(8)); continue; }
     else { std::fprintf(stderr, "unknown option %s\n", off.c_str()); return 2; }
