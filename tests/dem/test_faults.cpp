@@ -102,9 +102,11 @@ double total(const std::vector<double>& v) {
 
 }  // namespace
 
-// Restart equality at the Simulation level, with 2 threads (per-thread buffers and the fixed
-// reduction order are part of what must survive): N steps == N/2, export, import into a fresh
-// Simulation, N/2. The cut falls inside the sampling, with contacts (and their logs) open.
+// Restart equality at the Simulation level: N steps on 2 threads == N/2, export, import into a
+// fresh Simulation, N/2. The cut falls inside the sampling, with contacts (and their logs)
+// open. Continued on 2 threads, and on 1 and 3: a state imported with another thread count
+// keeps its list (only the partition is made anew), and the results do not depend on the
+// partition, so those continue bit for bit too (no rebuild for the new partition).
 TEST(Restart, SimulationStateContinuesBitForBit) {
   const Scene sc = short_drum();
   const int chunks = 20, chunk = 50;
@@ -129,25 +131,30 @@ TEST(Restart, SimulationStateContinuesBitForBit) {
   SimulationState st;
   b.export_state(st);
   ASSERT_GT(b.touching_contacts(), 3u) << "the cut should fall with contacts open";
-  Spectrum sc2 = sb;  // the spectrum accumulated so far travels with the state
-  Simulation c(sc, 2);
-  c.import_state(st, &sc2);
-  for (int k = 0; k < chunks / 2; ++k) c.step(chunk);
-  c.flush_open_contacts();
-
-  EXPECT_EQ(a.steps_done(), c.steps_done());
-  EXPECT_EQ(a.time(), c.time());
-  EXPECT_EQ(a.drum_angle(), c.drum_angle());
-  EXPECT_EQ(a.rebuilds(), c.rebuilds());
-  EXPECT_EQ(a.ids(), c.ids());
-  expect_same_vectors(a.positions(), c.positions(), "positions");
-  expect_same_vectors(a.velocities(), c.velocities(), "velocities");
-  expect_same_vectors(a.angular_velocities(), c.angular_velocities(), "angular velocities");
-  EXPECT_EQ(a.energy().d_normal, c.energy().d_normal);
-  EXPECT_EQ(a.energy().w_wall, c.energy().w_wall);
-  EXPECT_EQ(a.logged_contacts(), c.logged_contacts());
   EXPECT_GT(total(sa.impacts), 20.0);
-  expect_same_spectrum(sa, sc2);
+  for (const int th : {2, 1, 3}) {
+    SCOPED_TRACE("continued on " + std::to_string(th) + " threads");
+    Spectrum sc2 = sb;  // the spectrum accumulated so far travels with the state
+    Simulation c(sc, th);
+    c.import_state(st, &sc2);
+    EXPECT_EQ(c.touching_contacts(), b.touching_contacts());
+    for (int k = 0; k < chunks / 2; ++k) c.step(chunk);
+    c.flush_open_contacts();
+
+    EXPECT_EQ(a.steps_done(), c.steps_done());
+    EXPECT_EQ(a.time(), c.time());
+    EXPECT_EQ(a.drum_angle(), c.drum_angle());
+    EXPECT_EQ(a.rebuilds(), c.rebuilds());
+    EXPECT_EQ(a.ids(), c.ids());
+    expect_same_vectors(a.positions(), c.positions(), "positions");
+    expect_same_vectors(a.velocities(), c.velocities(), "velocities");
+    expect_same_vectors(a.angular_velocities(), c.angular_velocities(), "angular velocities");
+    EXPECT_EQ(a.energy().d_normal, c.energy().d_normal);
+    EXPECT_EQ(a.energy().d_rolling, c.energy().d_rolling);
+    EXPECT_EQ(a.energy().w_wall, c.energy().w_wall);
+    EXPECT_EQ(a.logged_contacts(), c.logged_contacts());
+    expect_same_spectrum(sa, sc2);
+  }
 }
 
 // The force on a particle is the sum of its contributions in list order whatever the thread
@@ -242,54 +249,6 @@ TEST(Threads, SameBitsForEveryThreadCountAndPartition) {
     expect_same_spectrum(r.spec, ref.spec);
   }
   EXPECT_GE(seen.size(), 7u);  // (the fixed splits alone give 7; measured here: 9 and 10)
-}
-
-// A state imported with another thread count keeps its list (only the partition is made
-// anew), and the results do not depend on the partition: the run continues bit for bit as the
-// uninterrupted one, saved on 2 threads and continued on 1 and on 3, with contacts open and
-// the spectrum accumulating across the cut.
-TEST(Restart, OtherThreadCountContinuesBitForBit) {
-  const Scene sc = short_drum();
-  const int chunks = 20, chunk = 50;
-  auto prepare = [&](Simulation& sim, Spectrum& spec) {
-    sim.insert_in_mill(sc.seed);
-    sim.step(2000);
-    sim.start_rotation(sim.time());
-    sim.step(1000);
-    sim.init_spectrum(spec, 2);
-    sim.begin_sampling(&spec, sim.time(), 0.5 * chunks * chunk * sim.dt(), false);
-  };
-  Simulation a(sc, 2);
-  Spectrum sa;
-  prepare(a, sa);
-  for (int k = 0; k < chunks; ++k) a.step(chunk);
-  a.flush_open_contacts();
-  Simulation b(sc, 2);
-  Spectrum sb;
-  prepare(b, sb);
-  for (int k = 0; k < chunks / 2; ++k) b.step(chunk);
-  SimulationState st;
-  b.export_state(st);
-  ASSERT_GT(b.touching_contacts(), 3u) << "the cut should fall with contacts open";
-  for (const int th : {1, 3}) {
-    SCOPED_TRACE("continued on " + std::to_string(th) + " threads");
-    Spectrum sc2 = sb;
-    Simulation c(sc, th);
-    c.import_state(st, &sc2);
-    EXPECT_EQ(c.touching_contacts(), b.touching_contacts());
-    for (int k = 0; k < chunks / 2; ++k) c.step(chunk);
-    c.flush_open_contacts();
-    EXPECT_EQ(a.rebuilds(), c.rebuilds());  // no rebuild for the new partition
-    expect_same_vectors(a.positions(), c.positions(), "positions");
-    expect_same_vectors(a.velocities(), c.velocities(), "velocities");
-    expect_same_vectors(a.angular_velocities(), c.angular_velocities(), "angular velocities");
-    EXPECT_EQ(a.energy().d_normal, c.energy().d_normal);
-    EXPECT_EQ(a.energy().d_rolling, c.energy().d_rolling);
-    EXPECT_EQ(a.energy().w_wall, c.energy().w_wall);
-    EXPECT_EQ(a.logged_contacts(), c.logged_contacts());
-    expect_same_spectrum(sa, sc2);
-  }
-  EXPECT_GT(total(sa.impacts), 20.0);
 }
 
 // The neighbour list is built by the whole team (dem/simulation.cpp rebuild_team: each thread
