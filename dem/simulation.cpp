@@ -2378,8 +2378,7 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
         end_contact<F>(c.n, c.vrel, dt, h, lh, acc);
         mask &= ~(1u << c.slot);
         if constexpr (F::log) {
-          if (c.p->log_type >= 0)
-          {
+          if (c.p->log_type >= 0) {
             tev_[tid].push_back({lh->t_start, t, lh->ed_n, lh->ed_t, lh->e_coll, lh->f_peak,
                                  lh->d_peak, id_[c.i], -1 - c.slot,
                                  static_cast<std::int16_t>(spc_[c.i]), -1,
