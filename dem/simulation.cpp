@@ -2595,7 +2595,7 @@ void Simulation::run_steps(std::int64_t n) {
         if (blocks) {
           const int b1 = b0 + (e - b0) / width * width;
           maxd = std::max(maxd, blocks(b0, b1, g, hdt, dt, arrays(), droll));
-          maxd = std::max(maxd, fn(b1, e, g, hdt, dt, arrays(), droll));
+          if (b1 < e) maxd = std::max(maxd, fn(b1, e, g, hdt, dt, arrays(), droll));  // (the part's tail)
         } else {
           maxd = std::max(maxd, fn(b0, e, g, hdt, dt, arrays(), droll));
         }
