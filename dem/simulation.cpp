@@ -62,6 +62,29 @@ PairParams make_params(const Material& ma, const Material& mb, double ra, double
 
 // Event keys (Simulation::tkey_): the phase of the step in the top two bits, then the place.
 constexpr std::uint64_t kKeyRebuild = 0, kKeyPair = 1ull << 62, kKeyWall = 2ull << 62;
+inline std::uint64_t wall_key(std::size_t i, int slot) {
+  return kKeyWall | (static_cast<std::uint64_t>(i) << 8) | static_cast<std::uint64_t>(slot);
+}
+// The energy sums of one block of rows or particles at a time (Simulation::pacc_, wacc_; a
+// block is i >> shift): a local copy of the current block's accumulator, stored back when
+// the next block begins and at the end, so each block's sum is made in list (particle) order.
+struct BlockAcc {
+  BlockAcc(EnergyAcc* b, int s) : blocks(b), shift(s) {}
+  EnergyAcc* blocks;
+  int shift;
+  int cur = -1;
+  EnergyAcc acc;
+  void at(int i) {
+    const int b = i >> shift;
+    if (b == cur) return;
+    if (cur >= 0) blocks[cur] = acc;
+    cur = b;
+    acc = blocks[b];
+  }
+  void done() {
+    if (cur >= 0) blocks[cur] = acc;
+  }
+};
 constexpr int kBatch = 128;  // contacts per batch of the pair loop (its arrays stay in L1: 256 was 30 % slower)
 // The touching contacts of a batch of the pair loop: inputs, then results in place.
 struct alignas(64) Soa {
@@ -1896,11 +1919,12 @@ void Simulation::end_unmatched(bool logging) {
       else end_contact<Flags<false, false, false, false>>(n, vrel, dt_, h, nullptr, acc);
     }
     const PairParams& p = pp_[spc_[i] * ns_ + spc_[j]];
-    if (logging && p.log_type >= 0)
+    if (logging && p.log_type >= 0) {
       tev_[0].push_back({l.t_start, t_rebuild_, l.ed_n, l.ed_t, l.e_coll, l.f_peak,
                          l.d_peak, c.id_a, c.id_b, static_cast<std::int16_t>(spc_[i]),
                          static_cast<std::int16_t>(spc_[j]), static_cast<std::int16_t>(p.log_type)});
-    if (logging && p.log_type >= 0) tkey_[0].push_back(kKeyRebuild | tkey_[0].size());
+      tkey_[0].push_back(kKeyRebuild | tkey_[0].size());
+    }
   }
 }
 
@@ -1950,18 +1974,10 @@ void Simulation::pair_forces(int tid, double t) {
     while (j >= part_split_[q + 1]) ++q;
     logs[q].push_back(FLog{j, f, tq, r});
   };
-  // The energies of the rows of block b (kBlock rows) go to pacc_[b] (a local copy while its
-  // rows are applied): the block's sum is made in list order by one thread.
-  EnergyAcc* const bacc = pacc_.data();
-  int blk = -1;
-  EnergyAcc acc;
-  auto to_block = [&](int i) {
-    const int b = i >> kBlockShift;
-    if (b == blk) return;
-    if (blk >= 0) bacc[blk] = acc;
-    blk = b;
-    acc = bacc[b];
-  };
+  // The energies of the rows of block b (kBlock rows) go to pacc_[b]: the block's sum is made
+  // in list order by one thread.
+  BlockAcc ba{pacc_.data(), kBlockShift};
+  EnergyAcc& acc = ba.acc;
 
   const Vec3* x = pos_.data();
   const Vec3* v = vel_.data();
@@ -2013,15 +2029,12 @@ void Simulation::pair_forces(int tid, double t) {
     if (r.cur < 0) return;
     if (!direct && shared[r.cur]) [[unlikely]] {
       log_to(r.cur, r.fi, r.ti, r.rolli);
-      r.fi = Vec3{};
-      r.ti = Vec3{};
-      r.rolli = 0;
-      return;
+    } else {
+      const bool o = own(r.cur);
+      (o ? fo : ff)[r.cur] += r.fi;
+      if constexpr (F::tangential) (o ? to : tf)[r.cur] += r.ti;
+      if constexpr (F::rolling) (o ? ro : rf)[r.cur] += r.rolli;
     }
-    const bool o = own(r.cur);
-    (o ? fo : ff)[r.cur] += r.fi;
-    if constexpr (F::tangential) (o ? to : tf)[r.cur] += r.ti;
-    if constexpr (F::rolling) (o ? ro : rf)[r.cur] += r.rolli;
     r.fi = Vec3{};
     r.ti = Vec3{};
     r.rolli = 0;
@@ -2082,7 +2095,7 @@ void Simulation::pair_forces(int tid, double t) {
       if (i != ra.cur) {
         flush_row(ra);
         ra.cur = i;
-        to_block(i);
+        ba.at(i);
       }
       const double ri = rad[i], rj = rad[j];
       const double sr = ri + rj;
@@ -2208,7 +2221,7 @@ void Simulation::pair_forces(int tid, double t) {
   }
   process();
   flush_row(row);
-  if (blk >= 0) bacc[blk] = acc;
+  ba.done();
 }
 
 template <class F>
@@ -2239,7 +2252,7 @@ void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double
             tev_[tid].push_back({l.t_start, t, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak,
                                  id_[i], -1 - slot, static_cast<std::int16_t>(s), -1,
                                  static_cast<std::int16_t>(p.log_type)});
-            tkey_[tid].push_back(kKeyWall | (static_cast<std::uint64_t>(i) << 8) | static_cast<std::uint64_t>(slot));
+            tkey_[tid].push_back(wall_key(i, slot));
           }
         }
       }
@@ -2345,10 +2358,9 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
     std::uint32_t mask = 0;
     Vec3 f{}, tq{};
     double roll = 0;
-    // The energies of the particles of block b go to bacc[b] (a local copy while they are
-    // applied; Simulation::wacc_).
-    int blk = -1;
-    EnergyAcc acc;
+    // The energies of the particles of block b go to bacc[b] (Simulation::wacc_).
+    BlockAcc ba{bacc, kBlockShift};
+    EnergyAcc& acc = ba.acc;
     auto flush = [&]() {
       if (cur < 0) return;
       wmask_[cur] = mask;
@@ -2365,11 +2377,7 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
         flush();
         cur = c.i;
         mask = wmask_[cur];
-        if (const int b = cur >> kBlockShift; b != blk) {
-          if (blk >= 0) bacc[blk] = acc;
-          blk = b;
-          acc = bacc[b];
-        }
+        ba.at(cur);
       }
       ContactHist& h = whist_[static_cast<std::size_t>(c.i) * nslots_ + c.slot];
       LogHist* lh = F::log ? &wlog_[static_cast<std::size_t>(c.i) * nslots_ + c.slot] : nullptr;
@@ -2383,7 +2391,7 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
                                  lh->d_peak, id_[c.i], -1 - c.slot,
                                  static_cast<std::int16_t>(spc_[c.i]), -1,
                                  static_cast<std::int16_t>(c.p->log_type)});
-            tkey_[tid].push_back(kKeyWall | (static_cast<std::uint64_t>(c.i) << 8) | static_cast<std::uint64_t>(c.slot));
+            tkey_[tid].push_back(wall_key(c.i, c.slot));
           }
         }
         continue;
@@ -2402,7 +2410,7 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
       if constexpr (F::rolling) roll += c.p->mu_r * std::fabs(S.fn[u]) * r;
     }
     flush();
-    if (blk >= 0) bacc[blk] = acc;
+    ba.done();
     ni = 0;
     m = 0;
   };
