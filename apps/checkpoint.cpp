@@ -1,7 +1,5 @@
 #include "apps/checkpoint.hpp"
 
-#include <omp.h>
-
 #include <chrono>
 #include <csignal>
 #include <cstdio>
