@@ -887,8 +887,24 @@ void Simulation::set_integration_kernel(IntegrationKernel k) {
 }
 
 void Simulation::set_threads(int threads) {
-  nthreads_ = threads > 0 ? threads : omp_get_max_threads();
-  if (nthreads_ < 1) nthreads_ = 1;
+  int T = threads > 0 ? threads : omp_get_max_threads();
+  if (T < 1) T = 1;
+  // A valid list is kept: its contacts' history, in list order, goes into the pools of an
+  // equal partition for the new team (as import_state does). The results do not depend on
+  // the partition, so the run goes on bit for bit as it would have on the old count.
+  const bool keep = list_valid_ && !runaway_ && hidx_.size() == nbr_.size() && row_.size() == pos_.size() + 1 &&
+                    row_split_.size() == static_cast<std::size_t>(nthreads_) + 1 &&
+                    static_cast<std::size_t>(row_split_.back()) == pos_.size() &&
+                    pool_.size() >= static_cast<std::size_t>(nthreads_);
+  const bool logging = logs_contacts();
+  std::vector<ContactHist> hist;
+  std::vector<LogHist> lhist;
+  if (keep)
+    for_each_touching([&](std::size_t, int, const ContactHist& h, const LogHist* l) {
+      hist.push_back(h);
+      if (logging) lhist.push_back(l ? *l : LogHist{});
+    });
+  nthreads_ = T;
   fixed_shares_ = false;  // shares were per thread of the old count
   share_p_.clear();
   share_r_.clear();
@@ -901,11 +917,48 @@ void Simulation::set_threads(int threads) {
   tdisp_.assign(nthreads_, 0.0);
   texc_.assign(nthreads_, 0.0);
   phase_.resize(nthreads_);
-  // The pools of the old partition stay until the rebuild has carried their contacts.
   if (pool_.size() < static_cast<std::size_t>(nthreads_)) pool_.resize(nthreads_);
   if (old_pool_.size() < pool_.size()) old_pool_.resize(pool_.size());
   rbp_.resize(nthreads_);
-  list_valid_ = false;  // rebuild: new partition and buffers (history is carried)
+  if (!keep) {
+    list_valid_ = false;  // the next step rebuilds: new partition and buffers (history is carried)
+    return;
+  }
+  equal_partition();
+  for (auto& P : pool_) P.clear();
+  std::size_t next = 0;
+  for (int t = 0; t < nthreads_; ++t) {
+    HistPool& P = pool_[t];
+    for (int i = row_split_[t]; i < row_split_[t + 1]; ++i)
+      for (int k = row_[i]; k < row_[i + 1]; ++k) {
+        if (hidx_[k] < 0) continue;
+        hidx_[k] = static_cast<std::int32_t>(P.h.size());
+        P.h.push_back(hist[next]);
+        if (logging) P.l.push_back(lhist[next]);
+        ++next;
+      }
+  }
+  for (int q = 0; q < nthreads_ && nthreads_ > 1; ++q) {
+    fbuf_[q].assign(pos_.size(), Vec3{});
+    tbuf_[q].assign(pos_.size(), Vec3{});
+    rbuf_[q].assign(pos_.size(), 0.0);
+  }
+  build_foreign();  // the buffers' entries and shared particles of the partition
+}
+
+// Rows and particles in equal counts, each part starting at a multiple of kBlock (the energy
+// blocks are then summed by one thread each): the partition of a list that was not built by
+// this team (import_state, set_threads, the guard's list). The next rebuild balances it.
+void Simulation::equal_partition() {
+  const int T = nthreads_;
+  const std::size_t N = pos_.size();
+  row_split_.assign(T + 1, static_cast<int>(N));
+  row_split_[0] = 0;
+  for (int q = 1; q < T; ++q) {
+    const std::size_t b = (N * q / T + kBlock / 2) / kBlock * kBlock;
+    row_split_[q] = std::clamp(static_cast<int>(std::min(b, N)), row_split_[q - 1], static_cast<int>(N));
+  }
+  part_split_ = row_split_;
 }
 
 int Simulation::add_particle(int s, const Vec3& x, const Vec3& v, const Vec3& w) {
@@ -1280,10 +1333,7 @@ void Simulation::rebuild_runaway() {
     row_.assign(N + 1, 0);
     nbr_.clear();
     hidx_.clear();
-    row_split_.assign(nthreads_ + 1, static_cast<int>(N));
-    row_split_[0] = 0;
-    part_split_.resize(nthreads_ + 1);
-    for (int q = 0; q <= nthreads_; ++q) part_split_[q] = static_cast<int>(N * q / nthreads_);
+    equal_partition();
     build_foreign();
   }
   xref_ = pos_;

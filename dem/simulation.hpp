@@ -174,10 +174,12 @@ class Simulation {
   double max_excursion() const { return max_excursion_; }
   double mass_of_species(int s) const { return spmass_[s]; }
   int threads() const { return nthreads_; }
-  // Change the thread count (the next step rebuilds the list and its partition: the run
-  // goes on correctly, but the rebuild falls at another step than it would have, so not bit
-  // for bit; import_state into a Simulation of another thread count keeps the list).
+  // Change the thread count. A valid list is kept, with an equal partition for the new team
+  // (the next rebuild balances it), so the run goes on bit for bit as it would have on the
+  // old count; without a valid list the next step rebuilds.
   void set_threads(int threads);
+  // The next step rebuilds the list (e.g. to apply another skin to an imported state).
+  void request_rebuild() { list_valid_ = false; }
   const Scene& scene() const { return scene_; }
   // The step loop's integration kernel: blocks of 8 particles with AVX-512 intrinsics, of 4
   // with AVX2, or the portable (compiler-vectorised) loops only. All give the same bits
@@ -235,6 +237,7 @@ class Simulation {
   void build_rows(int i0, int i1, std::vector<std::int32_t>& out);
   void partition_particles();     // one thread
   void partition_rows();          // one thread
+  void equal_partition();         // equal parts at multiples of kBlock (a list not built by this team)
   void end_unmatched(bool logging);
   // rad_, mass_, inertia_, invm_, invi_ from spc_ and the species tables (set_species_constants,
   // which add_particle and the re-sort's permute also use).

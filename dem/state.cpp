@@ -145,13 +145,7 @@ void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
     row_split_ = s.row_split;
     part_split_ = s.part_split;
   } else {
-    row_split_.assign(T + 1, static_cast<int>(N));
-    row_split_[0] = 0;
-    for (int q = 1; q < T; ++q) {
-      const std::size_t b = (N * q / T + kBlock / 2) / kBlock * kBlock;
-      row_split_[q] = std::clamp(static_cast<int>(std::min(b, N)), row_split_[q - 1], static_cast<int>(N));
-    }
-    part_split_ = row_split_;
+    equal_partition();
   }
   // History into the pools of the partition, in list order (as a rebuild fills them).
   hidx_.assign(nbr_.size(), -1);

@@ -193,7 +193,7 @@ int main(int argc, char** argv) {
           }
         }
         sim.set_prefetch_stream(prefetch);
-        sim.set_threads(th);  // new partition: the list is rebuilt with this scene's skin
+        sim.request_rebuild();  // the list is rebuilt with this scene's skin, partitioned for th
         sim.step(1);          // ... outside the timing
         sim.reset_phase_times();
         const long rb0 = sim.rebuilds();

@@ -9,6 +9,8 @@
 #include <cmath>
 #include <limits>
 #include <set>
+#include <string>
+#include <vector>
 
 #include "dem/run.hpp"
 #include "dem/state.hpp"
@@ -106,7 +108,8 @@ double total(const std::vector<double>& v) {
 // fresh Simulation, N/2. The cut falls inside the sampling, with contacts (and their logs)
 // open. Continued on 2 threads, and on 1 and 3: a state imported with another thread count
 // keeps its list (only the partition is made anew), and the results do not depend on the
-// partition, so those continue bit for bit too (no rebuild for the new partition).
+// partition, so those continue bit for bit too (no rebuild for the new partition). The same
+// for a thread count changed between steps (set_threads keeps the list): 1, then 3, then 2.
 TEST(Restart, SimulationStateContinuesBitForBit) {
   const Scene sc = short_drum();
   const int chunks = 20, chunk = 50;
@@ -132,13 +135,30 @@ TEST(Restart, SimulationStateContinuesBitForBit) {
   b.export_state(st);
   ASSERT_GT(b.touching_contacts(), 3u) << "the cut should fall with contacts open";
   EXPECT_GT(total(sa.impacts), 20.0);
-  for (const int th : {2, 1, 3}) {
-    SCOPED_TRACE("continued on " + std::to_string(th) + " threads");
+  // Continued on 2, 1 and 3 threads, and on 1 then 3 then 2 (set_threads between the calls
+  // of step: the list is kept, with a new partition).
+  for (const std::vector<int>& seq : {std::vector<int>{2}, {1}, {3}, {1, 3, 2}}) {
+    std::string trace = "continued on";
+    for (const int th : seq) {
+      trace += ' ';
+      trace += std::to_string(th);
+    }
+    trace += " threads";
+    SCOPED_TRACE(trace);
     Spectrum sc2 = sb;  // the spectrum accumulated so far travels with the state
-    Simulation c(sc, th);
+    Simulation c(sc, seq[0]);
     c.import_state(st, &sc2);
     EXPECT_EQ(c.touching_contacts(), b.touching_contacts());
-    for (int k = 0; k < chunks / 2; ++k) c.step(chunk);
+    for (int k = 0; k < chunks / 2; ++k) {
+      const int th = seq[static_cast<std::size_t>(k) * seq.size() / (chunks / 2)];
+      if (th != c.threads()) {
+        const std::size_t touching = c.touching_contacts();
+        c.set_threads(th);
+        EXPECT_EQ(c.threads(), th);
+        EXPECT_EQ(c.touching_contacts(), touching);  // the contacts in progress kept
+      }
+      c.step(chunk);
+    }
     c.flush_open_contacts();
 
     EXPECT_EQ(a.steps_done(), c.steps_done());
@@ -265,7 +285,7 @@ TEST(Rebuild, TeamBuildsTheSameListAsOneThread) {
   for (const int th : {1, 3}) {
     Simulation c(sc, th);
     c.import_state(st);
-    c.set_threads(th);  // (the list is kept on import: a rebuild, asked for)
+    c.request_rebuild();  // (the list is kept on import: a rebuild, asked for)
     c.step(1);  // rebuilt before the step's forces
     EXPECT_EQ(c.rebuilds(), b.rebuilds() + 1);
     c.export_state(th == 1 ? s1 : s3);
