@@ -2090,17 +2090,31 @@ void Simulation::pair_forces(int tid, double t) {
     r.rolli = 0;
   };
   auto process = [&]() {
+    // The captures in locals (registers: through the closure they were reloaded after every
+    // store that might alias them); the pools' data re-read after an acquire (it may grow).
+    const Vec3* __restrict const lx = x;
+    const Vec3* __restrict const lv = v;
+    const Vec3* __restrict const lw = w;
+    const double* __restrict const lrad = rad;
+    const std::int32_t* __restrict const lnb = nb;
+    const std::int32_t* __restrict const lsp = sp;
+    std::int32_t* __restrict const lhx = hx;
+    const PairParams* __restrict const lpp = pp_.data();
+    const std::size_t lns = static_cast<std::size_t>(ns_);
+    const int lnc = nc;
+    ContactHist* lh = P.h.data();
+    LogHist* ll = P.l.data();
     // (2a) Gather.
     int m = 0;
-    for (int u = 0; u < nc; ++u) {
-      const int k = ck[u], i = ci[u], j = nb[k];
-      const double sr = rad[i] + rad[j];
+    for (int u = 0; u < lnc; ++u) {
+      const int k = ck[u], i = ci[u], j = lnb[k];
+      const double sr = lrad[i] + lrad[j];
       if (cr2[u] >= sr * sr) continue;  // an end (stage 3)
-      const double ri = rad[i], rj = rad[j];
-      const Vec3 d = x[i] - x[j];
-      const Vec3 dv = v[i] - v[j];
-      const Vec3 ws = ri * w[i] + rj * w[j];
-      const PairParams& p = pp_[static_cast<std::size_t>(sp[i]) * ns_ + sp[j]];
+      const double ri = lrad[i], rj = lrad[j];
+      const Vec3 d = lx[i] - lx[j];
+      const Vec3 dv = lv[i] - lv[j];
+      const Vec3 ws = ri * lw[i] + rj * lw[j];
+      const PairParams& p = lpp[static_cast<std::size_t>(lsp[i]) * lns + lsp[j]];
       S.dx[m] = d.x; S.dy[m] = d.y; S.dz[m] = d.z;
       S.r2[m] = cr2[u];
       S.sr[m] = sr;
@@ -2108,8 +2122,8 @@ void Simulation::pair_forces(int tid, double t) {
       S.wsx[m] = ws.x; S.wsy[m] = ws.y; S.wsz[m] = ws.z;
       pm[m] = &p;
       S.kn[m] = p.kn; S.cn[m] = p.cn;
-      const std::int32_t q = hx[k];
-      const bool fresh = q < 0 || P.h[q].touching == 0;
+      const std::int32_t q = lhx[k];
+      const bool fresh = q < 0 || lh[q].touching == 0;
       first[m] = fresh;
       if (fresh) {  // eval_contact: h = ContactHist{}
         S.fnd[m] = 0;
@@ -2120,7 +2134,7 @@ void Simulation::pair_forces(int tid, double t) {
           S.ut[m] = 0;
         }
       } else {
-        const ContactHist& h = P.h[q];
+        const ContactHist& h = lh[q];
         S.fnd[m] = h.fnd_prev;
         if constexpr (F::tangential) {
           S.sx[m] = h.spring.x; S.sy[m] = h.spring.y; S.sz[m] = h.spring.z;
@@ -2140,32 +2154,32 @@ void Simulation::pair_forces(int tid, double t) {
     // (3) Apply, in list order.
     m = 0;
     RowAcc ra = row;
-    for (int u = 0; u < nc; ++u) {
-      const int k = ck[u], i = ci[u], j = nb[k];
+    for (int u = 0; u < lnc; ++u) {
+      const int k = ck[u], i = ci[u], j = lnb[k];
       if (i != ra.cur) {
         flush_row(ra);
         ra.cur = i;
         ba.at(i);
       }
-      const double ri = rad[i], rj = rad[j];
+      const double ri = lrad[i], rj = lrad[j];
       const double sr = ri + rj;
       if (cr2[u] >= sr * sr) {
-        if (const std::int32_t q = hx[k]; q >= 0) {
-          ContactHist& h = P.h[q];
-          hx[k] = -1;
+        if (const std::int32_t q = lhx[k]; q >= 0) {
+          ContactHist& h = lh[q];
+          lhx[k] = -1;
           P.free.push_back(q);
-          const Vec3 d = x[i] - x[j];
+          const Vec3 d = lx[i] - lx[j];
           const double dist = std::sqrt(cr2[u]);
           const Vec3 n = d * (1.0 / dist);
-          const Vec3 vrel = (v[i] - v[j]) - cross(ri * w[i] + rj * w[j], n);
-          end_contact<F>(n, vrel, dt, h, F::log ? &P.l[q] : nullptr, acc);
+          const Vec3 vrel = (lv[i] - lv[j]) - cross(ri * lw[i] + rj * lw[j], n);
+          end_contact<F>(n, vrel, dt, h, F::log ? &ll[q] : nullptr, acc);
           if constexpr (F::log) {
-            const PairParams& p = pp_[static_cast<std::size_t>(sp[i]) * ns_ + sp[j]];
+            const PairParams& p = lpp[static_cast<std::size_t>(lsp[i]) * lns + lsp[j]];
             if (p.log_type >= 0) {
-              const LogHist& l = P.l[q];
+              const LogHist& l = ll[q];
               tev_[tid].push_back({l.t_start, t, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak,
-                                   id_[i], id_[j], static_cast<std::int16_t>(sp[i]),
-                                   static_cast<std::int16_t>(sp[j]),
+                                   id_[i], id_[j], static_cast<std::int16_t>(lsp[i]),
+                                   static_cast<std::int16_t>(lsp[j]),
                                    static_cast<std::int16_t>(p.log_type)});
               keys.push_back(kKeyPair | static_cast<std::uint64_t>(k));
             }
@@ -2173,13 +2187,15 @@ void Simulation::pair_forces(int tid, double t) {
         }
         continue;
       }
-      std::int32_t q = hx[k];
+      std::int32_t q = lhx[k];
       if (q < 0) {  // new contact: a slot of this thread's pool
         q = P.acquire(F::log);
-        hx[k] = q;
+        lh = P.h.data();
+        ll = P.l.data();
+        lhx[k] = q;
       }
       const Vec3 force =
-          apply_step<F>(S, m, first[m], pm[m]->m_R, t, P.h[q], F::log ? &P.l[q] : nullptr, acc);
+          apply_step<F>(S, m, first[m], pm[m]->m_R, t, lh[q], F::log ? &ll[q] : nullptr, acc);
       ra.fi += force;
       Vec3 tj{};
       double rj_roll = 0;
