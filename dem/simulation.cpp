@@ -925,19 +925,8 @@ void Simulation::set_threads(int threads) {
     return;
   }
   equal_partition();
-  for (auto& P : pool_) P.clear();
-  std::size_t next = 0;
-  for (int t = 0; t < nthreads_; ++t) {
-    HistPool& P = pool_[t];
-    for (int i = row_split_[t]; i < row_split_[t + 1]; ++i)
-      for (int k = row_[i]; k < row_[i + 1]; ++k) {
-        if (hidx_[k] < 0) continue;
-        hidx_[k] = static_cast<std::int32_t>(P.h.size());
-        P.h.push_back(hist[next]);
-        if (logging) P.l.push_back(lhist[next]);
-        ++next;
-      }
-  }
+  fill_pools([&](int k) { return hidx_[k] >= 0; }, [&](int, std::size_t n) { return hist[n]; },
+             [&](int, std::size_t n) { return lhist[n]; });
   for (int q = 0; q < nthreads_ && nthreads_ > 1; ++q) {
     fbuf_[q].assign(pos_.size(), Vec3{});
     tbuf_[q].assign(pos_.size(), Vec3{});

@@ -317,6 +317,31 @@ class Simulation {
     void clear() { h.clear(); l.clear(); free.clear(); }
   };
   std::vector<HistPool> pool_;
+  // The pools of the current partition filled in list order, as a rebuild fills them (for a
+  // list this team did not build: import_state, set_threads): entry k with has(k) gets the
+  // next slot of its row's thread (hidx_[k]), the others -1; rec(k, n) and lrec(k, n) give
+  // the history and log of the n-th such entry.
+  template <class Has, class Rec, class LRec>
+  void fill_pools(Has has, Rec rec, LRec lrec) {
+    const bool logging = logs_contacts();
+    if (pool_.size() < static_cast<std::size_t>(nthreads_)) pool_.resize(nthreads_);
+    for (auto& P : pool_) P.clear();
+    std::size_t n = 0;
+    for (int t = 0; t < nthreads_; ++t) {
+      HistPool& P = pool_[t];
+      for (int i = row_split_[t]; i < row_split_[t + 1]; ++i)
+        for (int k = row_[i]; k < row_[i + 1]; ++k) {
+          if (!has(k)) {
+            hidx_[k] = -1;
+            continue;
+          }
+          hidx_[k] = static_cast<std::int32_t>(P.h.size());
+          P.h.push_back(rec(k, n));
+          if (logging) P.l.push_back(lrec(k, n));
+          ++n;
+        }
+    }
+  }
   // The pools of the list before the rebuild in progress (rebuild_scan swaps them out of
   // pool_; the records of the contacts in progress point into them until the refill).
   std::vector<HistPool> old_pool_;

@@ -126,7 +126,6 @@ void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
   gather_species_constants();
   row_ = s.row;
   nbr_ = s.nbr;
-  const bool logging = logs_contacts();
   // The saved list is used as it is (its order is the order of every sum). Its partition is
   // kept when it was made for this thread count; otherwise (another thread count, or a state
   // saved before the partitions split at multiples of kBlock) a new one is made for this
@@ -150,18 +149,11 @@ void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
   // History into the pools of the partition, in list order (as a rebuild fills them).
   hidx_.assign(nbr_.size(), -1);
   if (pool_.size() < static_cast<std::size_t>(T)) pool_.resize(T);
-  for (auto& P : pool_) P.clear();
   if (s.list_valid)
-    for (int t = 0; t < T; ++t) {
-      HistPool& P = pool_[t];
-      for (int i = row_split_[t]; i < row_split_[t + 1]; ++i)
-        for (int k = row_[i]; k < row_[i + 1]; ++k) {
-          if (!s.tflag[k]) continue;
-          hidx_[k] = static_cast<std::int32_t>(P.h.size());
-          P.h.push_back(s.hist[k]);
-          if (logging) P.l.push_back(s.lhist.empty() ? LogHist{} : s.lhist[k]);
-        }
-    }
+    fill_pools([&](int k) { return s.tflag[k] != 0; }, [&](int k, std::size_t) { return s.hist[k]; },
+               [&](int k, std::size_t) { return s.lhist.empty() ? LogHist{} : s.lhist[k]; });
+  else
+    for (auto& P : pool_) P.clear();
   for (int q = 0; q < nthreads_; ++q) {
     tev_[q].clear();
     tkey_[q].clear();
