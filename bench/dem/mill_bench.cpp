@@ -1,12 +1,16 @@
 // Throughput of the DEM engine on a Kotake mill (science.md §5) from a spun-up state:
-//   dem_mill_bench CASE STEPS REPEATS [off=EFFECT ...] [balance=measured|work] [skin=M[,M...]] [threads=N[,N...]]
+//   dem_mill_bench CASE STEPS REPEATS [off=EFFECT ...] [zero=EFFECT ...] [balance=measured|work] [skin=M[,M...]] [threads=N[,N...]]
 //                  [integration=portable|avx2|avx512] [prefetch=auto|on|off]
 // CASE: 30-3 | 20-3 | 10-3 | 5-3 | 30-6 | 3-1.5 | 3-1.5q (3-1.5 in a quarter of the drum's length). One simulation is prepared (insert, settle
 // PREP_SETTLE s, rotate PREP_SPIN s; defaults 0.3 and 0.5) and its state exported; every
 // timed block then starts from that same state (import_state), so repeats, thread counts,
 // skins and effect settings all time the same stretch of the same bed. Order: for each
 // repeat, for each skin, for each thread count (default 1,2). Impact logging is on unless
-// off=impact_log. integration=: the step loop's integration kernel (default: the widest the
+// off=impact_log. zero=rolling | zero=tangential: the effect stays on, with its coefficient
+// (every pair's rolling or sliding friction) set to 0, so the bed moves as with off=EFFECT
+// (the same trajectory; the "motion digest" line shows it) while the kernel still does the
+// effect's work: off against zero prices that work alone, where off against on also
+// prices the other bed it makes. integration=: the step loop's integration kernel (default: the widest the
 // CPU has; Simulation::set_integration_kernel). prefetch=: the pair loop's stream prefetch
 // (default auto: on from Simulation::kPrefetchStreamMin particles). BENCH_ONE_THREAD=1 is threads=1.
 // PREP_CACHE=FILE keeps the prepared state in FILE (an HDF5 checkpoint, apps/checkpoint.hpp):
@@ -53,6 +57,18 @@ double wall_seconds() {
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
+}
+// FNV-1a over the bytes of the positions, velocities and spins: equal digests, the same
+// trajectory (the bits of the motion).
+unsigned long long motion_digest(const Simulation& sim) {
+  SimulationState st;
+  sim.export_state(st);
+  unsigned long long h = 1469598103934665603ull;
+  for (const auto* a : {&st.pos, &st.vel, &st.omg}) {
+    const auto* b = reinterpret_cast<const unsigned char*>(a->data());
+    for (std::size_t k = 0; k < a->size() * sizeof(Vec3); ++k) h = (h ^ b[k]) * 1099511628211ull;
+  }
+  return h;
 }
 double env(const char* n, double d) { const char* s = std::getenv(n); return s ? std::atof(s) : d; }
 std::vector<double> list_of(const std::string& s) {
@@ -117,6 +133,8 @@ int main(int argc, char** argv) {
     if (off == "off=tangential") s.effects.tangential = false;
     else if (off == "off=rolling") s.effects.rolling = false;
     else if (off == "off=impact_log") s.effects.impact_log = false;
+    else if (off == "zero=rolling") { for (auto& in : s.interactions) in.rolling_friction = 0; }
+    else if (off == "zero=tangential") { for (auto& in : s.interactions) in.sliding_friction = 0; }
     else if (off == "balance=measured") s.balance = Balance::Measured;
     else if (off == "balance=work") s.balance = Balance::Work;
     else if (off.rfind("skin=", 0) == 0) { skins = list_of(off.substr(5)); continue; }
@@ -210,6 +228,7 @@ int main(int argc, char** argv) {
                     "%7.3f M per CPU-s, %ld rebuilds, %zu contacts now, %zu list entries\n",
                     r, 1e3 * sim.scene().skin_distance(), th, th > 1 ? "s" : " ", rate / 1e6, w,
                     per_cpu / 1e6, sim.rebuilds() - rb0, sim.touching_contacts(), sim.list_entries());
+        std::printf("    motion digest %016llx\n", motion_digest(sim));
         if (th > 1) {
           std::printf("    partition: rows");
           for (const int v : sim.row_split()) std::printf(" %d", v);
