@@ -59,12 +59,11 @@ double median(std::vector<double> v) {
   return v.empty() ? 0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
 }
 // FNV-1a over the bytes of the positions, velocities and spins: equal digests, the same
-// trajectory (the bits of the motion).
+// trajectory (the bits of the motion). Read in place: a copy of the state would add to the
+// peak RSS that the benchmark reports.
 unsigned long long motion_digest(const Simulation& sim) {
-  SimulationState st;
-  sim.export_state(st);
   unsigned long long h = 1469598103934665603ull;
-  for (const auto* a : {&st.pos, &st.vel, &st.omg}) {
+  for (const auto* a : {&sim.positions(), &sim.velocities(), &sim.angular_velocities()}) {
     const auto* b = reinterpret_cast<const unsigned char*>(a->data());
     for (std::size_t k = 0; k < a->size() * sizeof(Vec3); ++k) h = (h ^ b[k]) * 1099511628211ull;
   }
