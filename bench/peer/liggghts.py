@@ -85,8 +85,10 @@ def restart_path(work, case):
     return os.path.join(work, "restart_%s.bin" % case)
 
 
-def prepare(case, work, nprocs=2, spinup_s=2.0, settle_s=0.5, force=False, say=print):
-    """Insert, settle, spin up once; writes restart_<case>.bin. Returns the restart path."""
+def prepare(case, work, nprocs=2, spinup_s=2.0, settle_s=0.5, force=False, say=print, steady=True):
+    """Insert, settle, spin up once; writes restart_<case>.bin. Returns the restart path.
+    steady: the set-up must end in the steady state (check_setup); False for a short spin-up
+    (a state for timing at an equal preparation, not a steady bed)."""
     os.makedirs(work, exist_ok=True)
     stl = make_stl(work)
     rst = restart_path(work, case)
@@ -102,7 +104,7 @@ def prepare(case, work, nprocs=2, spinup_s=2.0, settle_s=0.5, force=False, say=p
                                   work, out)
     if rc != 0 or not os.path.exists(rst):
         raise RuntimeError("LIGGGHTS set-up of %s failed (rc %d); see %s" % (case, rc, out))
-    say("  done in %.0f s; %s" % (wall, check_setup(log, CASES[case])))
+    say("  done in %.0f s; %s" % (wall, check_setup(log, CASES[case], steady=steady)))
     say("  final state: " + check_dump(os.path.join(work, "final_%s.dump" % case)))
     return rst
 
@@ -126,8 +128,9 @@ def thermo_rows(log):
     return rows
 
 
-def check_setup(log, n_expected):
-    """Physics checks of a set-up log; returns a one-line summary, raises on failure."""
+def check_setup(log, n_expected, steady=True):
+    """Physics checks of a set-up log; returns a one-line summary, raises on failure (steady:
+    the steady-state test too)."""
     rows = thermo_rows(log)
     if not rows:
         raise RuntimeError("%s: no diagnostics found" % log)
@@ -152,7 +155,7 @@ def check_setup(log, n_expected):
     b = [r["vmean"] for r in rows if t_end - 2 * rev < r["tsim"] <= t_end - rev]
     va = sum(a) / len(a)
     vb = sum(b) / len(b) if b else float("nan")
-    if not (abs(va - vb) <= 0.05 * va):
+    if steady and not (abs(va - vb) <= 0.05 * va):
         problems.append("not steady: mean speed %.4f m/s (last revolution) vs %.4f (the one before)"
                         % (va, vb))
     wmean = sum(r["wmean"] for r in rows if t_end - rev < r["tsim"] <= t_end) / len(a)
