@@ -153,7 +153,8 @@ dem::Spectrum get_spectrum(const io::H5Reader& r) {
   return s;
 }
 
-// The scalar tables of SimulationState and MillProgress, shared by writer and reader.
+// The scalar tables of SimulationState and MillProgress, shared by writer (const Sim, Prog:
+// const references) and reader.
 template <class Sim, class Prog, class Fn, class Fi>
 void scalars(Sim& s, Prog& p, Fn dbl, Fi in) {
   dbl(kS + "t", "s", s.t); dbl(kS + "dt", "s", s.dt); dbl(kS + "t_rebuild", "s", s.t_rebuild);
@@ -224,11 +225,13 @@ void write_checkpoint(const std::string& path, const dem::MillCheckpoint& ck, co
   io::H5Writer h(path);
   h.write_string("/case", case_text);
   h.write("/checkpoint/version", std::vector<std::int64_t>{kVersion}, {}, "1");
-  auto s = ck.sim;       // copies: the scalar table takes references
-  auto p = ck.progress;
+  // Read in place (const references into ck): a copy of the state here was the largest share
+  // of a checkpoint's peak memory (3-1.5: 303 MiB with checkpoints against 131 MiB without).
+  const dem::SimulationState& s = ck.sim;
+  const dem::MillProgress& p = ck.progress;
   scalars(s, p,
-          [&](const std::string& n, const char* unit, double& v) { h.write(n, v, unit); },
-          [&](const std::string& n, auto& v) { h.write(n, std::vector<std::int64_t>{static_cast<std::int64_t>(v)}, {}, "1"); });
+          [&](const std::string& n, const char* unit, const double& v) { h.write(n, v, unit); },
+          [&](const std::string& n, const auto& v) { h.write(n, std::vector<std::int64_t>{static_cast<std::int64_t>(v)}, {}, "1"); });
   const U N = s.pos.size();
   h.write(kS + "raw_rows", s.raw_rows, {}, "event rows (dem/simulation.hpp kEventColumns)");
   h.write(kS + "pos", flat(s.pos), {N, 3}, "m");
