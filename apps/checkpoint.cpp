@@ -13,7 +13,9 @@ namespace millsim::app {
 
 namespace {
 
-constexpr int kVersion = 1;
+// Version 2 stores the contact records of the touching contacts only (version 1: every list
+// entry and wall slot, most of them empty); both are read.
+constexpr int kVersion = 2;
 using U = std::uint64_t;
 const std::string kS = "/checkpoint/sim/", kP = "/checkpoint/progress/", kSp = "/checkpoint/progress/spectrum/";
 
@@ -93,6 +95,59 @@ std::vector<dem::LogHist> get_log(const io::H5Reader& r, const std::string& g) {
     v[i] = {p[0], p[1], p[2], p[3], p[4], p[5]};
   }
   return v;
+}
+
+// The records of v (and its impact-log records, log: as many or none) for which touching(k)
+// holds, with their positions k in v (g_index) and v's size (g_size). The others are empty
+// records (a contact that begins starts from empty ones; an empty wall slot's stale record is
+// never read), so a touching contact's records are the whole information: on 3-1.5, some
+// 45,000 of 211,000 list entries and fewer of its 132,000 wall slots.
+template <class Touching>
+void put_touching(io::H5Writer& h, const std::string& g, const std::string& glog,
+                  const std::vector<dem::ContactHist>& v, const std::vector<dem::LogHist>& log,
+                  Touching touching) {
+  std::vector<std::int64_t> idx;
+  std::vector<dem::ContactHist> hv;
+  std::vector<dem::LogHist> lv;
+  for (std::size_t k = 0; k < v.size(); ++k) {
+    if (!touching(k)) continue;
+    idx.push_back(static_cast<std::int64_t>(k));
+    hv.push_back(v[k]);
+    if (!log.empty()) lv.push_back(log[k]);
+  }
+  h.write(g + "_size", std::vector<std::int64_t>{static_cast<std::int64_t>(v.size())}, {}, "1");
+  h.write(g + "_log_size", std::vector<std::int64_t>{static_cast<std::int64_t>(log.size())}, {}, "1");
+  h.write(g + "_index", idx, {}, "1");
+  put_hist(h, g, hv);
+  put_log(h, glog, lv);
+}
+// Its inverse: the full arrays, empty records where no contact touches; flag (optional): 1 at
+// the touching positions.
+void get_touching(const io::H5Reader& r, const std::string& g, const std::string& glog,
+                  std::vector<dem::ContactHist>& v, std::vector<dem::LogHist>& log,
+                  std::vector<std::uint8_t>* flag) {
+  auto scalar = [&](const std::string& n) {
+    const auto x = r.read_ints(n);
+    if (x.size() != 1 || x[0] < 0) throw io::H5Error(r.path() + ": " + n + " is not a size");
+    return static_cast<std::size_t>(x[0]);
+  };
+  const std::size_t n = scalar(g + "_size"), nl = scalar(g + "_log_size");
+  const auto idx = r.read_ints(g + "_index");
+  const auto hv = get_hist(r, g);
+  const auto lv = get_log(r, glog);
+  if ((nl != 0 && nl != n) || hv.size() != idx.size() || lv.size() != (nl ? idx.size() : 0))
+    throw io::H5Error(r.path() + ": " + g + ": the touching contacts' records do not match their index");
+  v.assign(n, dem::ContactHist{});
+  log.assign(nl, dem::LogHist{});
+  if (flag) flag->assign(n, 0);
+  for (std::size_t u = 0; u < idx.size(); ++u) {
+    if (idx[u] < 0 || static_cast<std::size_t>(idx[u]) >= n)
+      throw io::H5Error(r.path() + ": " + g + "_index: position out of range");
+    const auto k = static_cast<std::size_t>(idx[u]);
+    v[k] = hv[u];
+    if (nl) log[k] = lv[u];
+    if (flag) (*flag)[k] = 1;
+  }
 }
 
 // ---- scalars: one dataset each (name, unit, reference).
@@ -243,14 +298,13 @@ void write_checkpoint(const std::string& path, const dem::MillCheckpoint& ck, co
   h.write(kS + "roll", s.roll, {}, "N m");
   h.write(kS + "species", ints(s.spc), {}, "1");
   h.write(kS + "id", ints(s.id), {}, "1");
-  put_hist(h, kS + "wall_hist", s.whist);
-  put_log(h, kS + "wall_log", s.wlog);
+  put_touching(h, kS + "wall_hist", kS + "wall_log", s.whist, s.wlog,
+               [&](std::size_t k) { return s.whist[k].touching != 0; });
   h.write(kS + "wall_mask", ints(s.wmask), {}, "1");
   h.write(kS + "row", ints(s.row), {}, "1");
   h.write(kS + "nbr", ints(s.nbr), {}, "1");
-  put_hist(h, kS + "hist", s.hist);
-  h.write(kS + "touching", ints(s.tflag), {}, "1");
-  put_log(h, kS + "log", s.lhist);
+  if (s.tflag.size() != s.hist.size()) throw io::H5Error(path + ": contact flags and records differ in number");
+  put_touching(h, kS + "hist", kS + "log", s.hist, s.lhist, [&](std::size_t k) { return s.tflag[k] != 0; });
   h.write(kS + "row_split", ints(s.row_split), {}, "1");
   h.write(kS + "part_split", ints(s.part_split), {}, "1");
   h.write(kP + "window_speed_time", p.window_speed_time, {}, "s");
@@ -264,8 +318,9 @@ dem::MillCheckpoint read_checkpoint(const std::string& path, const std::string& 
     throw io::H5Error(path + ": no checkpoint to resume from (it is written every dem.checkpoint.interval_min "
                       "and when a run is stopped)");
   io::H5Reader r(path);
-  if (!r.has("/checkpoint/version") || r.read_ints("/checkpoint/version").at(0) != kVersion)
-    throw io::H5Error(path + ": not a millsim checkpoint of version " + std::to_string(kVersion));
+  const std::int64_t version = r.has("/checkpoint/version") ? r.read_ints("/checkpoint/version").at(0) : 0;
+  if (version != 1 && version != kVersion)
+    throw io::H5Error(path + ": not a millsim checkpoint of version 1 or " + std::to_string(kVersion));
   if (r.read_string("/case") != case_text)
     throw io::H5Error(path + ": the checkpoint was written for another case text (file or --set overrides "
                       "differ); resume with the same case and options, or start afresh without --resume");
@@ -288,14 +343,22 @@ dem::MillCheckpoint read_checkpoint(const std::string& path, const std::string& 
   s.roll = r.read_doubles(kS + "roll");
   s.spc = back<std::int32_t>(r.read_ints(kS + "species"));
   s.id = back<std::int32_t>(r.read_ints(kS + "id"));
-  s.whist = get_hist(r, kS + "wall_hist");
-  s.wlog = get_log(r, kS + "wall_log");
+  if (version == 1) {  // every record
+    s.whist = get_hist(r, kS + "wall_hist");
+    s.wlog = get_log(r, kS + "wall_log");
+  } else {
+    get_touching(r, kS + "wall_hist", kS + "wall_log", s.whist, s.wlog, nullptr);
+  }
   s.wmask = back<std::uint32_t>(r.read_ints(kS + "wall_mask"));
   s.row = back<std::int32_t>(r.read_ints(kS + "row"));
   s.nbr = back<std::int32_t>(r.read_ints(kS + "nbr"));
-  s.hist = get_hist(r, kS + "hist");
-  s.tflag = back<std::uint8_t>(r.read_ints(kS + "touching"));
-  s.lhist = get_log(r, kS + "log");
+  if (version == 1) {
+    s.hist = get_hist(r, kS + "hist");
+    s.tflag = back<std::uint8_t>(r.read_ints(kS + "touching"));
+    s.lhist = get_log(r, kS + "log");
+  } else {
+    get_touching(r, kS + "hist", kS + "log", s.hist, s.lhist, &s.tflag);
+  }
   s.row_split = back<int>(r.read_ints(kS + "row_split"));
   s.part_split = back<int>(r.read_ints(kS + "part_split"));
   p.window_speed_time = r.read_doubles(kP + "window_speed_time");
