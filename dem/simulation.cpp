@@ -927,12 +927,20 @@ void Simulation::set_threads(int threads) {
   equal_partition();
   fill_pools([&](int k) { return hidx_[k] >= 0; }, [&](int, std::size_t n) { return hist[n]; },
              [&](int, std::size_t n) { return lhist[n]; });
+  reset_partition_buffers();
+}
+
+// The other threads' force buffers zeroed for the team, and their entries and the shared
+// particles listed for the current partition (a list not built by this team: import_state,
+// set_threads; a rebuild lists them itself).
+void Simulation::reset_partition_buffers() {
+  const std::size_t N = pos_.size();
   for (int q = 0; q < nthreads_ && nthreads_ > 1; ++q) {
-    fbuf_[q].assign(pos_.size(), Vec3{});
-    tbuf_[q].assign(pos_.size(), Vec3{});
-    rbuf_[q].assign(pos_.size(), 0.0);
+    fbuf_[q].assign(N, Vec3{});
+    tbuf_[q].assign(N, Vec3{});
+    rbuf_[q].assign(N, 0.0);
   }
-  build_foreign();  // the buffers' entries and shared particles of the partition
+  build_foreign();
 }
 
 // Rows and particles in equal counts, each part starting at a multiple of kBlock (the energy

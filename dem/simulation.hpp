@@ -238,6 +238,7 @@ class Simulation {
   void partition_particles();     // one thread
   void partition_rows();          // one thread
   void equal_partition();         // equal parts at multiples of kBlock (a list not built by this team)
+  void reset_partition_buffers(); // force buffers zeroed, their entries listed (build_foreign)
   void end_unmatched(bool logging);
   // rad_, mass_, inertia_, invm_, invi_ from spc_ and the species tables (set_species_constants,
   // which add_particle and the re-sort's permute also use).

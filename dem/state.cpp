@@ -159,11 +159,10 @@ void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
     tkey_[q].clear();
     for (int r = 0; r < nthreads_; ++r) flog_[static_cast<std::size_t>(q) * nthreads_ + r].clear();
     tdisp_[q].v = texc_[q].v = 0.0;
-    if (nthreads_ > 1) { fbuf_[q].assign(N, Vec3{}); tbuf_[q].assign(N, Vec3{}); rbuf_[q].assign(N, 0.0); }
   }
   forces_valid_ = s.forces_valid;
   list_valid_ = s.list_valid;
-  build_foreign();  // the buffers' entries and shared particles of the partition
+  reset_partition_buffers();
   if (spec != nullptr && s.sampling) begin_sampling(spec, s.t_sample0, s.window_len, s.raw);
   else sampling_ = false;
 }
