@@ -1417,16 +1417,15 @@ void Simulation::rebuild_permute(int k0, int k1) {
     const std::uint32_t mask = ns > 0 ? wmask_[src] : 0u;
     if (costs) pcost_[k] = kParticleCost + kWallCost * (mask ? std::popcount(mask) : 0);
     if (ns > 0) {
-      // Wall history: only the touching slots (mask bits) carry data; the others need only
-      // touching = 0 (eval_contact starts a new contact from scratch).
+      // Wall history: only the touching slots (mask bits) carry data, and only they are
+      // copied (the mask is the record of which slots touch: whist_'s comment). Writing
+      // touching = 0 into the others had cost a third of the permute on 30-3: three cache
+      // lines a particle, in a buffer larger than L2.
       scratch_m_[k] = mask;
-      for (std::size_t q = 0; q < ns; ++q) {
-        if (mask & (1u << q)) {
-          scratch_h_[k * ns + q] = whist_[src * ns + q];
-          if (logging) scratch_l_[k * ns + q] = wlog_[src * ns + q];
-        } else {
-          scratch_h_[k * ns + q].touching = 0;
-        }
+      for (std::uint32_t b = mask; b != 0; b &= b - 1) {
+        const std::size_t q = static_cast<std::size_t>(std::countr_zero(b));
+        scratch_h_[k * ns + q] = whist_[src * ns + q];
+        if (logging) scratch_l_[k * ns + q] = wlog_[src * ns + q];
       }
     }
   }
@@ -2304,8 +2303,9 @@ void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double
     ContactHist& h = wh[slot];
     const Vec3 vrel = v - r * cross(w, n) - vw;
     const PairParams& p = wp_[s * n_wall_types_ + wtype];
+    const bool touching = (mask >> slot) & 1u;  // the slot's records are valid only if set
     if (delta <= 0) {
-      if (h.touching) {
+      if (touching) {
         acc.w_wall += 0.5 * dot(h.f_prev, vw) * dt_;
         end_contact<F>(n, vrel, dt_, h, F::log ? &wl[slot] : nullptr, acc);
         mask &= ~(1u << slot);
@@ -2321,6 +2321,7 @@ void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double
       }
       return;
     }
+    if (!touching) h.touching = 0;  // a contact begins: eval_contact starts from empty records
     const ContactOut o = eval_contact<F>(p, n, delta, vrel, dt_, t, h,
                                          F::log ? &wl[slot] : nullptr, acc);
     acc.w_wall += 0.5 * dot(h.f_prev + o.force, vw) * dt_;  // trapezoid, contact.hpp
@@ -2352,11 +2353,11 @@ void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double
           geom(k, n, delta, rc);
           int slot = -1;
           for (int q = 0; q < 2; ++q)
-            if (wh[kSlotLifter + q].touching && wh[kSlotLifter + q].key == k) slot = q;
+            if (((mask >> (kSlotLifter + q)) & 1u) && wh[kSlotLifter + q].key == k) slot = q;
           if (delta <= 0 && slot < 0) continue;
           if (slot < 0)
             for (int q = 0; q < 2; ++q)
-              if (!wh[kSlotLifter + q].touching && !used[q]) { slot = q; break; }
+              if (!((mask >> (kSlotLifter + q)) & 1u) && !used[q]) { slot = q; break; }
           if (slot < 0) continue;  // a third simultaneous lifter contact: not possible here
           used[slot] = true;
           contact(kSlotLifter + slot, 0, n, delta, rc, Vec3{-om * rc.y, om * rc.x, 0.0}, true);
@@ -2491,10 +2492,10 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
       const ContactHist& h = wh[slot];
       const Vec3 vrel = v - r * cross(w, n) - vw;
       if (delta <= 0) {
-        if (h.touching) it[ni++] = Item{i, slot, -1, false, n, vrel, rc, vw, p};
+        if ((mask >> slot) & 1u) it[ni++] = Item{i, slot, -1, false, n, vrel, rc, vw, p};
         return;
       }
-      const bool fresh = h.touching == 0;
+      const bool fresh = ((mask >> slot) & 1u) == 0;
       it[ni++] = Item{i, slot, m, fresh, n, vrel, rc, vw, p};
       S.dx[m] = n.x; S.dy[m] = n.y; S.dz[m] = n.z;
       S.dvx[m] = vrel.x; S.dvy[m] = vrel.y; S.dvz[m] = vrel.z;
@@ -2849,8 +2850,7 @@ void Simulation::flush_open_contacts() {
     });
   for (std::size_t i = 0; i < pos_.size(); ++i)
     for (int q = 0; q < nslots_; ++q) {
-      const ContactHist& h = whist_[i * nslots_ + q];
-      if (!h.touching) continue;
+      if (!wall_touching(i, q)) continue;
       const int wt = (scene_.mill.enabled && q < (scene_.effects.lifters ? 5 : 3)) ? 0
                      : (scene_.mill.enabled ? 1 + q - (scene_.effects.lifters ? 5 : 3) : q);
       const PairParams& p = wp_[spc_[i] * n_wall_types_ + wt];
@@ -2864,7 +2864,7 @@ void Simulation::flush_open_contacts() {
 std::size_t Simulation::touching_contacts() const {
   std::size_t n = 0;
   for (const auto q : hidx_) n += q >= 0 ? 1 : 0;
-  for (const auto& h : whist_) n += h.touching ? 1 : 0;
+  for (const auto m : wmask_) n += static_cast<std::size_t>(std::popcount(m));
   return n;
 }
 
@@ -2875,7 +2875,7 @@ std::size_t Simulation::touching_of(int id) const {
   });
   for (std::size_t i = 0; i < pos_.size(); ++i)
     if (id_[i] == id)
-      for (int q = 0; q < nslots_; ++q) n += whist_[i * nslots_ + q].touching ? 1 : 0;
+      n += static_cast<std::size_t>(std::popcount(wmask_[i]));
   return n;
 }
 
@@ -2889,8 +2889,9 @@ MechanicalEnergy Simulation::mechanical_energy() const {
   for_each_touching([&](std::size_t, int, const ContactHist& h, const LogHist*) {
     e.elastic += h.un + h.ut_prev;
   });
-  for (const auto& h : whist_)
-    if (h.touching) e.elastic += h.un + h.ut_prev;
+  for (std::size_t i = 0; i < pos_.size(); ++i)
+    for (int q = 0; q < nslots_; ++q)
+      if (wall_touching(i, q)) e.elastic += whist_[i * nslots_ + q].un + whist_[i * nslots_ + q].ut_prev;
   return e;
 }
 

@@ -288,9 +288,14 @@ class Simulation {
   AlignedVector<Vec3> pos_, vel_, omg_, frc_, trq_, xref_;
   AlignedVector<double> rad_, invm_, invi_, mass_, inertia_, roll_;
   std::vector<std::int32_t> spc_, id_;
+  // Wall contacts: per particle and wall slot. Bit q of wmask_[i] says whether slot q of
+  // particle i is touching, and it is the only record of that: the records of a slot whose
+  // bit is clear hold nothing (the rebuild's permute does not copy them; a contact that
+  // begins starts from empty records).
   std::vector<ContactHist> whist_;   // [i * nslots + slot]
   std::vector<LogHist> wlog_;
   AlignedVector<std::uint32_t> wmask_;  // touching wall slots of each particle (bits)
+  bool wall_touching(std::size_t i, int q) const { return ((wmask_[i] >> q) & 1u) != 0; }
   std::vector<std::vector<int>> wcand_;  // per thread: its wall candidates of the step (run_steps)
 
   // Neighbour list (half, CSR). Contact history is kept only for touching pairs, in a pool

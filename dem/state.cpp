@@ -3,6 +3,7 @@
 #include "dem/state.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -49,8 +50,15 @@ void Simulation::export_state(SimulationState& s) const {
   s.roll.assign(roll_.begin(), roll_.end());
   s.spc = spc_;
   s.id = id_;
-  s.whist = whist_;
-  s.wlog = wlog_;
+  // The wall slots that are not touching are exported empty (their records hold nothing).
+  s.whist.assign(whist_.size(), ContactHist{});
+  s.wlog.assign(wlog_.size(), LogHist{});
+  for (std::size_t i = 0; i < wmask_.size(); ++i)
+    for (std::uint32_t b = wmask_[i]; b != 0; b &= b - 1) {
+      const std::size_t k = i * static_cast<std::size_t>(nslots_) + static_cast<std::size_t>(std::countr_zero(b));
+      s.whist[k] = whist_[k];
+      if (!wlog_.empty()) s.wlog[k] = wlog_[k];
+    }
   s.wmask.assign(wmask_.begin(), wmask_.end());
   s.row = row_;
   s.nbr = nbr_;
@@ -229,8 +237,8 @@ bool Simulation::find_fault(const FaultLimits& lim, Fault& out) const {
       // Lifter contacts: the slots in use, with the lifter they are attached to.
       if (scene_.effects.lifters && nslots_ > kSlotLifter + 1)
         for (int q = 0; q < 2; ++q) {
+          if (!wall_touching(i, kSlotLifter + q)) continue;
           const ContactHist& h = whist_[i * nslots_ + kSlotLifter + q];
-          if (!h.touching) continue;
           Vec3 n, rc;
           double delta;
           lifter_geometry(scene_.mill, phi_, h.key, x, rr, n, delta, rc);
