@@ -1,5 +1,6 @@
 #include "apps/checkpoint.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -97,57 +98,56 @@ std::vector<dem::LogHist> get_log(const io::H5Reader& r, const std::string& g) {
   return v;
 }
 
-// The records of v (and its impact-log records, log: as many or none) for which touching(k)
-// holds, with their positions k in v (g_index) and v's size (g_size). The others are empty
-// records (a contact that begins starts from empty ones; an empty wall slot's stale record is
-// never read), so a touching contact's records are the whole information: on 3-1.5, some
-// 45,000 of 211,000 list entries and fewer of its 132,000 wall slots.
-template <class Touching>
-void put_touching(io::H5Writer& h, const std::string& g, const std::string& glog,
-                  const std::vector<dem::ContactHist>& v, const std::vector<dem::LogHist>& log,
-                  Touching touching) {
-  std::vector<std::int64_t> idx;
-  std::vector<dem::ContactHist> hv;
-  std::vector<dem::LogHist> lv;
-  for (std::size_t k = 0; k < v.size(); ++k) {
-    if (!touching(k)) continue;
-    idx.push_back(static_cast<std::int64_t>(k));
-    hv.push_back(v[k]);
-    if (!log.empty()) lv.push_back(log[k]);
-  }
-  h.write(g + "_size", std::vector<std::int64_t>{static_cast<std::int64_t>(v.size())}, {}, "1");
-  h.write(g + "_log_size", std::vector<std::int64_t>{static_cast<std::int64_t>(log.size())}, {}, "1");
+// The records of the touching contacts (hv; their impact-log records lv: as many, or none),
+// with their positions idx in the engine's full array of n list entries or wall slots
+// (g_index, g_size; g_log_size: n, or 0 without log records). The state holds the touching
+// contacts only (dem/state.hpp), so that is the whole information: on 3-1.5, some 18,000 of
+// 137,000 list entries and 1400 of 132,000 wall slots.
+void put_touching(io::H5Writer& h, const std::string& path, const std::string& g, const std::string& glog,
+                  std::size_t n, const std::vector<std::int64_t>& idx, const std::vector<dem::ContactHist>& hv,
+                  const std::vector<dem::LogHist>& lv) {
+  if (hv.size() != idx.size() || (!lv.empty() && lv.size() != idx.size()))
+    throw io::H5Error(path + ": " + g + ": the touching contacts' records and their positions differ in number");
+  h.write(g + "_size", std::vector<std::int64_t>{static_cast<std::int64_t>(n)}, {}, "1");
+  h.write(g + "_log_size", std::vector<std::int64_t>{static_cast<std::int64_t>(lv.empty() ? 0 : n)}, {}, "1");
   h.write(g + "_index", idx, {}, "1");
   put_hist(h, g, hv);
   put_log(h, glog, lv);
 }
-// Its inverse: the full arrays, empty records where no contact touches; flag (optional): 1 at
-// the touching positions.
-void get_touching(const io::H5Reader& r, const std::string& g, const std::string& glog,
-                  std::vector<dem::ContactHist>& v, std::vector<dem::LogHist>& log,
-                  std::vector<std::uint8_t>* flag) {
+// Its inverse (version 2): the positions (strictly increasing, each below the size) and the
+// records; log records none when g_log_size is 0.
+struct Touching {
+  std::size_t n = 0;
+  std::vector<std::int64_t> idx;
+  std::vector<dem::ContactHist> hv;
+  std::vector<dem::LogHist> lv;
+};
+Touching get_touching(const io::H5Reader& r, const std::string& g, const std::string& glog) {
   auto scalar = [&](const std::string& n) {
     const auto x = r.read_ints(n);
     if (x.size() != 1 || x[0] < 0) throw io::H5Error(r.path() + ": " + n + " is not a size");
     return static_cast<std::size_t>(x[0]);
   };
-  const std::size_t n = scalar(g + "_size"), nl = scalar(g + "_log_size");
-  const auto idx = r.read_ints(g + "_index");
-  const auto hv = get_hist(r, g);
-  const auto lv = get_log(r, glog);
-  if ((nl != 0 && nl != n) || hv.size() != idx.size() || lv.size() != (nl ? idx.size() : 0))
+  Touching t;
+  t.n = scalar(g + "_size");
+  const std::size_t nl = scalar(g + "_log_size");
+  t.idx = r.read_ints(g + "_index");
+  t.hv = get_hist(r, g);
+  t.lv = get_log(r, glog);
+  if ((nl != 0 && nl != t.n) || t.hv.size() != t.idx.size() || t.lv.size() != (nl ? t.idx.size() : 0))
     throw io::H5Error(r.path() + ": " + g + ": the touching contacts' records do not match their index");
-  v.assign(n, dem::ContactHist{});
-  log.assign(nl, dem::LogHist{});
-  if (flag) flag->assign(n, 0);
-  for (std::size_t u = 0; u < idx.size(); ++u) {
-    if (idx[u] < 0 || static_cast<std::size_t>(idx[u]) >= n)
-      throw io::H5Error(r.path() + ": " + g + "_index: position out of range");
-    const auto k = static_cast<std::size_t>(idx[u]);
-    v[k] = hv[u];
-    if (nl) log[k] = lv[u];
-    if (flag) (*flag)[k] = 1;
-  }
+  for (std::size_t u = 0; u < t.idx.size(); ++u)
+    if (t.idx[u] < 0 || static_cast<std::size_t>(t.idx[u]) >= t.n || (u > 0 && t.idx[u] <= t.idx[u - 1]))
+      throw io::H5Error(r.path() + ": " + g + "_index: positions out of range or out of order");
+  return t;
+}
+// The positions of the touching wall slots, i * nslots + q for each set bit q of mask[i].
+std::vector<std::int64_t> wall_positions(const std::vector<std::uint32_t>& mask, std::int64_t nslots) {
+  std::vector<std::int64_t> idx;
+  for (std::size_t i = 0; i < mask.size(); ++i)
+    for (int q = 0; q < 32; ++q)
+      if ((mask[i] >> q) & 1u) idx.push_back(static_cast<std::int64_t>(i) * nslots + q);
+  return idx;
 }
 
 // ---- scalars: one dataset each (name, unit, reference).
@@ -298,13 +298,17 @@ void write_checkpoint(const std::string& path, const dem::MillCheckpoint& ck, co
   h.write(kS + "roll", s.roll, {}, "N m");
   h.write(kS + "species", ints(s.spc), {}, "1");
   h.write(kS + "id", ints(s.id), {}, "1");
-  put_touching(h, kS + "wall_hist", kS + "wall_log", s.whist, s.wlog,
-               [&](std::size_t k) { return s.whist[k].touching != 0; });
+  put_touching(h, path, kS + "wall_hist", kS + "wall_log", s.wmask.size() * static_cast<std::size_t>(s.nslots),
+               wall_positions(s.wmask, s.nslots), s.whist, s.wlog);
   h.write(kS + "wall_mask", ints(s.wmask), {}, "1");
   h.write(kS + "row", ints(s.row), {}, "1");
   h.write(kS + "nbr", ints(s.nbr), {}, "1");
-  if (s.tflag.size() != s.hist.size()) throw io::H5Error(path + ": contact flags and records differ in number");
-  put_touching(h, kS + "hist", kS + "log", s.hist, s.lhist, [&](std::size_t k) { return s.tflag[k] != 0; });
+  {
+    std::vector<std::int64_t> idx;
+    for (std::size_t k = 0; k < s.tflag.size(); ++k)
+      if (s.tflag[k] != 0) idx.push_back(static_cast<std::int64_t>(k));
+    put_touching(h, path, kS + "hist", kS + "log", s.nbr.size(), idx, s.hist, s.lhist);
+  }
   h.write(kS + "row_split", ints(s.row_split), {}, "1");
   h.write(kS + "part_split", ints(s.part_split), {}, "1");
   h.write(kP + "window_speed_time", p.window_speed_time, {}, "s");
@@ -343,21 +347,50 @@ dem::MillCheckpoint read_checkpoint(const std::string& path, const std::string& 
   s.roll = r.read_doubles(kS + "roll");
   s.spc = back<std::int32_t>(r.read_ints(kS + "species"));
   s.id = back<std::int32_t>(r.read_ints(kS + "id"));
-  if (version == 1) {  // every record
-    s.whist = get_hist(r, kS + "wall_hist");
-    s.wlog = get_log(r, kS + "wall_log");
-  } else {
-    get_touching(r, kS + "wall_hist", kS + "wall_log", s.whist, s.wlog, nullptr);
-  }
   s.wmask = back<std::uint32_t>(r.read_ints(kS + "wall_mask"));
   s.row = back<std::int32_t>(r.read_ints(kS + "row"));
   s.nbr = back<std::int32_t>(r.read_ints(kS + "nbr"));
-  if (version == 1) {
-    s.hist = get_hist(r, kS + "hist");
-    s.tflag = back<std::uint8_t>(r.read_ints(kS + "touching"));
-    s.lhist = get_log(r, kS + "log");
+  // The records of the touching wall slots and list entries only (dem/state.hpp).
+  if (s.nslots < 0 || s.nslots > 32) throw io::H5Error(path + ": " + kS + "nslots out of range [0, 32]");
+  for (const auto m : s.wmask)
+    if (s.nslots < 32 && (m >> s.nslots) != 0)
+      throw io::H5Error(path + ": " + kS + "wall_mask: a bit beyond the " + std::to_string(s.nslots) + " wall slots");
+  const std::vector<std::int64_t> wpos = wall_positions(s.wmask, s.nslots);
+  const std::size_t nwall = s.wmask.size() * static_cast<std::size_t>(std::max<std::int64_t>(s.nslots, 0));
+  if (version == 1) {  // every record: those of the touching ones kept
+    const auto wh = get_hist(r, kS + "wall_hist");
+    const auto wl = get_log(r, kS + "wall_log");
+    const auto h = get_hist(r, kS + "hist");
+    const auto f = r.read_ints(kS + "touching");
+    const auto l = get_log(r, kS + "log");
+    if (wh.size() != nwall || wl.size() != nwall || h.size() != s.nbr.size() || f.size() != s.nbr.size() ||
+        (!l.empty() && l.size() != s.nbr.size()))
+      throw io::H5Error(path + ": contact records of version 1 do not match the wall mask or the list");
+    for (const auto k : wpos) {
+      s.whist.push_back(wh[static_cast<std::size_t>(k)]);
+      s.wlog.push_back(wl[static_cast<std::size_t>(k)]);
+    }
+    s.tflag.assign(f.size(), 0);
+    for (std::size_t k = 0; k < f.size(); ++k) {
+      if (f[k] == 0) continue;
+      s.tflag[k] = 1;
+      s.hist.push_back(h[k]);
+      if (!l.empty()) s.lhist.push_back(l[k]);
+    }
   } else {
-    get_touching(r, kS + "hist", kS + "log", s.hist, s.lhist, &s.tflag);
+    Touching w = get_touching(r, kS + "wall_hist", kS + "wall_log");
+    if (w.n != nwall || w.idx != wpos)
+      throw io::H5Error(path + ": " + kS + "wall_hist: the touching wall slots' records do not match the wall mask");
+    s.whist = std::move(w.hv);
+    s.wlog = std::move(w.lv);
+    if (s.wlog.empty()) s.wlog.assign(s.whist.size(), dem::LogHist{});
+    Touching e = get_touching(r, kS + "hist", kS + "log");
+    if (e.n != s.nbr.size())
+      throw io::H5Error(path + ": " + kS + "hist: the contact records do not match the neighbour list");
+    s.tflag.assign(e.n, 0);
+    for (const auto k : e.idx) s.tflag[static_cast<std::size_t>(k)] = 1;
+    s.hist = std::move(e.hv);
+    s.lhist = std::move(e.lv);
   }
   s.row_split = back<int>(r.read_ints(kS + "row_split"));
   s.part_split = back<int>(r.read_ints(kS + "part_split"));

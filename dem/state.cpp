@@ -50,29 +50,26 @@ void Simulation::export_state(SimulationState& s) const {
   s.roll.assign(roll_.begin(), roll_.end());
   s.spc = spc_;
   s.id = id_;
-  // The wall slots that are not touching are exported empty (their records hold nothing).
-  s.whist.assign(whist_.size(), ContactHist{});
-  s.wlog.assign(wlog_.size(), LogHist{});
+  // The records of the touching wall slots and list entries only (state.hpp).
+  s.wmask.assign(wmask_.begin(), wmask_.end());
+  s.whist.clear();
+  s.wlog.clear();
   for (std::size_t i = 0; i < wmask_.size(); ++i)
     for (std::uint32_t b = wmask_[i]; b != 0; b &= b - 1) {
       const std::size_t k = i * static_cast<std::size_t>(nslots_) + static_cast<std::size_t>(std::countr_zero(b));
-      s.whist[k] = whist_[k];
-      if (!wlog_.empty()) s.wlog[k] = wlog_[k];
+      s.whist.push_back(whist_[k]);
+      s.wlog.push_back(wlog_[k]);
     }
-  s.wmask.assign(wmask_.begin(), wmask_.end());
   s.row = row_;
   s.nbr = nbr_;
-  // The pools are expanded to arrays aligned with the list (the checkpoint format does not
-  // depend on how the engine stores its history).
   const bool logging = logs_contacts();
-  const std::size_t M = nbr_.size();
-  s.hist.assign(M, ContactHist{});
-  s.tflag.assign(M, 0);
-  s.lhist.assign(logging ? M : 0, LogHist{});
+  s.tflag.assign(nbr_.size(), 0);
+  s.hist.clear();
+  s.lhist.clear();
   for_each_touching([&](std::size_t, int k, const ContactHist& h, const LogHist* l) {
-    s.hist[k] = h;
     s.tflag[k] = 1;
-    if (logging && l) s.lhist[k] = *l;
+    s.hist.push_back(h);
+    if (logging) s.lhist.push_back(l ? *l : LogHist{});
   });
   s.row_split = row_split_;
   s.part_split = part_split_;
@@ -85,13 +82,22 @@ void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
   if (s.dt != dt_) bad("time step differs");
   if (s.vel.size() != N || s.omg.size() != N || s.frc.size() != N || s.trq.size() != N ||
       s.xref.size() != N || s.roll.size() != N || s.spc.size() != N || s.id.size() != N ||
-      s.wmask.size() != N || s.whist.size() != N * nslots_ || s.wlog.size() != N * nslots_)
+      s.wmask.size() != N)
     bad("particle arrays of different lengths");
+  std::size_t wall_touching = 0;
+  for (const auto m : s.wmask) {
+    if (nslots_ < 32 && (m >> nslots_) != 0) bad("wall mask with a bit beyond the wall slots");
+    wall_touching += static_cast<std::size_t>(std::popcount(m));
+  }
+  if (s.whist.size() != wall_touching || s.wlog.size() != wall_touching)
+    bad("wall contact records do not match the wall mask (one per touching slot)");
   if (s.list_valid) {
-    if (s.row.size() != N + 1 || s.hist.size() != s.nbr.size() || s.tflag.size() != s.nbr.size() ||
-        (!s.lhist.empty() && s.lhist.size() != s.nbr.size()) ||
+    std::size_t touching = 0;
+    for (const auto f : s.tflag) touching += f != 0 ? 1 : 0;
+    if (s.row.size() != N + 1 || s.tflag.size() != s.nbr.size() || s.hist.size() != touching ||
+        (!s.lhist.empty() && s.lhist.size() != touching) ||
         s.row.back() != static_cast<std::int32_t>(s.nbr.size()))
-      bad("neighbour list arrays of different lengths");
+      bad("neighbour list arrays of different lengths (one record per touching entry)");
     for (const auto j : s.nbr)
       if (j < 0 || static_cast<std::size_t>(j) >= N) bad("neighbour index out of range");
     bool split_ok = s.row_split.size() >= 2 && s.row_split.front() == 0 &&
@@ -127,9 +133,19 @@ void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
   roll_.assign(s.roll.begin(), s.roll.end());
   spc_ = s.spc;
   id_ = s.id;
-  whist_ = s.whist;
-  wlog_ = s.wlog;
   wmask_.assign(s.wmask.begin(), s.wmask.end());
+  whist_.assign(N * static_cast<std::size_t>(nslots_), ContactHist{});
+  wlog_.assign(N * static_cast<std::size_t>(nslots_), LogHist{});
+  {
+    std::size_t u = 0;  // the touching slots' records, in (particle, slot) order
+    for (std::size_t i = 0; i < N; ++i)
+      for (std::uint32_t b = wmask_[i]; b != 0; b &= b - 1, ++u) {
+        const std::size_t k = i * static_cast<std::size_t>(nslots_) + static_cast<std::size_t>(std::countr_zero(b));
+        whist_[k] = s.whist[u];
+        whist_[k].touching = 1;  // the mask says so
+        wlog_[k] = s.wlog[u];
+      }
+  }
   // Per-species constants from the scene (set_species_constants, as add_particle).
   gather_species_constants();
   row_ = s.row;
@@ -158,8 +174,8 @@ void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
   hidx_.assign(nbr_.size(), -1);
   if (pool_.size() < static_cast<std::size_t>(T)) pool_.resize(T);
   if (s.list_valid)
-    fill_pools([&](int k) { return s.tflag[k] != 0; }, [&](int k, std::size_t) { return s.hist[k]; },
-               [&](int k, std::size_t) { return s.lhist.empty() ? LogHist{} : s.lhist[k]; });
+    fill_pools([&](int k) { return s.tflag[k] != 0; }, [&](int, std::size_t n) { return s.hist[n]; },
+               [&](int, std::size_t n) { return s.lhist.empty() ? LogHist{} : s.lhist[n]; });
   else
     for (auto& P : pool_) P.clear();
   for (int q = 0; q < nthreads_; ++q) {

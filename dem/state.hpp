@@ -53,13 +53,19 @@ struct SimulationState {
   std::vector<Vec3> pos, vel, omg, frc, trq, xref;
   std::vector<double> roll;
   std::vector<std::int32_t> spc, id;
-  std::vector<ContactHist> whist;   // [i * nslots + slot]
-  std::vector<LogHist> wlog;
+  // Wall contacts: bit q of wmask[i] set when slot q of particle i touches; the records of
+  // those slots only, in (particle, slot) order, one per set bit (wlog: as many).
   std::vector<std::uint32_t> wmask;
-  // Neighbour list and its history.
+  std::vector<ContactHist> whist;
+  std::vector<LogHist> wlog;
+  // Neighbour list and its history: tflag[k] = 1 for a touching entry; the records of the
+  // touching entries only, in list order, one per flag (lhist: as many, or none when impact
+  // logging is off). Only what touches is kept: on 3-1.5 some 18,000 of 137,000 list entries
+  // and 1400 of 132,000 wall slots, so the state is a few MB, not some 50 (the engine's
+  // per-entry and per-slot arrays are not copied).
   std::vector<std::int32_t> row, nbr;
-  std::vector<ContactHist> hist;
   std::vector<std::uint8_t> tflag;
+  std::vector<ContactHist> hist;
   std::vector<LogHist> lhist;
   std::vector<int> row_split, part_split;
 };

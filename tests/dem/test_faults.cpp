@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <set>
@@ -177,14 +178,15 @@ TEST(Restart, SimulationStateContinuesBitForBit) {
   }
 }
 
-// A wall slot whose bit in the particle's wall mask is clear holds nothing: the mask is the one
-// record of which slots touch (the rebuild's permute copies the touching slots only). So a
-// state whose non-touching slots are filled with garbage (touching = 1, NaN forces, a lifter
-// key) continues exactly as the clean state does, on 1 and 2 threads, through wall contacts
-// that begin and end and rebuilds that permute the slots; the counts and the elastic energy
-// ignore those slots, and an export writes them empty. Without and with lifters (two wall
-// paths: the batched shell-and-caps kernel, and wall_forces with the lifter slots).
-TEST(Restart, WallSlotsOutsideTheMaskHoldNothing) {
+// The state holds the records of the touching contacts only (dem/state.hpp): one per set bit
+// of the wall masks, one per flagged list entry, each a contact in progress. That is enough to
+// continue exactly as the uninterrupted run does, whose own wall slots outside the mask still
+// hold what the rebuilds' permutes left there (the mask is the one record of which slots
+// touch): motion, ledger, torque and spectra equal, on 1 and 2 threads, through wall contacts
+// that begin and end and through rebuilds; without and with lifters (two wall paths: the
+// batched shell-and-caps kernel, and wall_forces with the lifter slots). A state whose records
+// do not match its mask or flags is refused.
+TEST(Restart, StateHoldsTheTouchingContactsOnly) {
   for (const bool lifters : {false, true}) {
     SCOPED_TRACE(lifters ? "with lifters" : "shell and caps only");
     Scene sc = short_drum();
@@ -195,71 +197,69 @@ TEST(Restart, WallSlotsOutsideTheMaskHoldNothing) {
     Simulation b(sc, 1);
     SimulationState st;
     settle_and_rotate(b, st);
-    const std::size_t ns = static_cast<std::size_t>(st.nslots);
-    ASSERT_EQ(st.whist.size(), st.wmask.size() * ns);
-    SimulationState dirty = st;
-    std::size_t touching = 0, filled = 0;
-    const double nan = std::numeric_limits<double>::quiet_NaN();
-    for (std::size_t i = 0; i < st.wmask.size(); ++i)
-      for (std::size_t q = 0; q < ns; ++q) {
-        if ((st.wmask[i] >> q) & 1u) {
-          ++touching;
-          continue;
-        }
-        ContactHist& h = dirty.whist[i * ns + q];
-        h.touching = 1;
-        h.key = 1;
-        h.spring = Vec3{1e-3, -2e-3, 3e-3};
-        h.ftd_prev = h.fts_prev = h.f_prev = Vec3{nan, nan, nan};
-        h.fnd_prev = h.ut_prev = nan;
-        h.un = 1.0;
-        LogHist& l = dirty.wlog[i * ns + q];
-        l.ed_n = l.ed_t = l.e_coll = l.f_peak = l.d_peak = nan;
-        l.t_start = -1.0;
-        ++filled;
-      }
-    ASSERT_GT(touching, 5u) << "the state should have wall contacts";
-    ASSERT_GT(filled, 100u);
+    std::size_t wall = 0, pairs = 0;
+    for (const auto m : st.wmask) wall += static_cast<std::size_t>(std::popcount(m));
+    for (const auto f : st.tflag) pairs += f != 0 ? 1 : 0;
+    EXPECT_EQ(st.whist.size(), wall);
+    EXPECT_EQ(st.wlog.size(), wall);
+    EXPECT_EQ(st.hist.size(), pairs);
+    EXPECT_EQ(wall + pairs, b.touching_contacts());
+    ASSERT_GT(wall, 5u) << "the state should have wall contacts";
+    ASSERT_GT(pairs, 5u);
+    for (const auto& h : st.whist) EXPECT_EQ(h.touching, 1);
+    for (const auto& h : st.hist) EXPECT_EQ(h.touching, 1);
+    // The uninterrupted run, sampled.
+    auto run_on = [&](Simulation& sim, Spectrum& spec) {
+      sim.init_spectrum(spec, 1);
+      sim.begin_sampling(&spec, sim.time(), 2000 * sim.dt(), false);
+      for (int k = 0; k < 10; ++k) sim.step(200);
+      sim.flush_open_contacts();
+    };
+    const std::int64_t before = b.rebuilds();
+    Spectrum s_ref;
+    run_on(b, s_ref);
+    EXPECT_GT(b.rebuilds(), before + 5) << "rebuilds permute the wall slots";
+    EXPECT_GT(b.logged_contacts(), 0);
+    SimulationState ref;
+    b.export_state(ref);
     for (const int th : {1, 2}) {
       SCOPED_TRACE(std::to_string(th) + " threads");
-      Simulation clean(sc, th), other(sc, th);
-      clean.import_state(st);
-      other.import_state(dirty);
-      EXPECT_EQ(other.touching_contacts(), clean.touching_contacts());
-      EXPECT_EQ(other.mechanical_energy().elastic, clean.mechanical_energy().elastic);
-      // Sampled: the impact logs of the wall contacts go into the spectra.
-      Spectrum s_clean, s_other;
-      clean.init_spectrum(s_clean, 1);
-      other.init_spectrum(s_other, 1);
-      clean.begin_sampling(&s_clean, clean.time(), 2000 * clean.dt(), false);
-      other.begin_sampling(&s_other, other.time(), 2000 * other.dt(), false);
-      const std::int64_t before = clean.rebuilds();
-      for (int k = 0; k < 10; ++k) {
-        clean.step(200);
-        other.step(200);
-      }
-      clean.flush_open_contacts();
-      other.flush_open_contacts();
-      EXPECT_GT(clean.rebuilds(), before + 5) << "rebuilds permute the slots";
-      EXPECT_GT(clean.logged_contacts(), 0);
-      expect_same_spectrum(s_clean, s_other);
-      SimulationState a, c;
-      clean.export_state(a);
-      other.export_state(c);
-      expect_same_motion(a, c);
-      EXPECT_EQ(a.wmask, c.wmask);
-      EXPECT_EQ(clean.energy().w_wall, other.energy().w_wall);
-      EXPECT_EQ(clean.energy().d_normal, other.energy().d_normal);
-      EXPECT_EQ(clean.energy().d_tangential, other.energy().d_tangential);
-      EXPECT_EQ(clean.energy().d_sliding, other.energy().d_sliding);
-      EXPECT_EQ(clean.torque_integral(), other.torque_integral());
-      EXPECT_EQ(clean.logged_contacts(), other.logged_contacts());
-      std::size_t nonempty = 0;  // the slots outside the mask, exported
-      for (std::size_t i = 0; i < c.wmask.size(); ++i)
-        for (std::size_t q = 0; q < ns; ++q)
-          if (!((c.wmask[i] >> q) & 1u)) nonempty += c.whist[i * ns + q].touching != 0 ? 1 : 0;
-      EXPECT_EQ(nonempty, 0u);
+      Simulation c(sc, th);
+      c.import_state(st);
+      EXPECT_EQ(c.touching_contacts(), wall + pairs);
+      Spectrum s_c;
+      run_on(c, s_c);
+      SimulationState out;
+      c.export_state(out);
+      expect_same_motion(ref, out);
+      EXPECT_EQ(ref.wmask, out.wmask);
+      EXPECT_EQ(b.energy().w_wall, c.energy().w_wall);
+      EXPECT_EQ(b.energy().d_normal, c.energy().d_normal);
+      EXPECT_EQ(b.energy().d_tangential, c.energy().d_tangential);
+      EXPECT_EQ(b.energy().d_sliding, c.energy().d_sliding);
+      EXPECT_EQ(b.torque_integral(), c.torque_integral());
+      EXPECT_EQ(b.logged_contacts(), c.logged_contacts());
+      expect_same_spectrum(s_ref, s_c);
     }
+    // Records that do not match the mask or the flags.
+    auto refused = [&](const SimulationState& bad, const std::string& what) {
+      Simulation c(sc, 1);
+      try {
+        c.import_state(bad);
+        ADD_FAILURE() << "accepted: " << what;
+      } catch (const SceneError& e) {
+        EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+      }
+    };
+    SimulationState bad = st;
+    bad.whist.pop_back();
+    refused(bad, "wall contact records do not match the wall mask");
+    bad = st;
+    bad.hist.push_back(ContactHist{});
+    refused(bad, "one record per touching entry");
+    bad = st;
+    bad.wmask[0] |= 1u << 31;
+    refused(bad, "a bit beyond the wall slots");
   }
 }
 
