@@ -1,6 +1,6 @@
 add_executable(dem_mill_bench mill_bench.cpp)
 millsim_target_defaults(dem_mill_bench)
-target_link_libraries(dem_mill_bench PRIVATE millsim_dem millsim_io)
+target_link_libraries(dem_mill_bench PRIVATE millsim_dem millsim_io Threads::Threads)
 
 add_executable(dem_barrier_bench barrier_bench.cpp)
 millsim_target_defaults(dem_barrier_bench)

@@ -9,30 +9,17 @@
 // round trip measured 117 ns and 470 ns on different hours of one day); printed beside a
 // benchmark run, they say which kind of hour it ran in.
 //   dem_core_to_core [CPU_A=0] [CPU_B=1] [ROUND_TRIPS=200000] [LINES=1000]
-#include <pthread.h>
-#include <sched.h>
-
 #include <atomic>
-#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <thread>
 #include <vector>
 
-namespace {
-bool pin(int cpu) {
-  cpu_set_t s;
-  CPU_ZERO(&s);
-  CPU_SET(cpu, &s);
-  return pthread_setaffinity_np(pthread_self(), sizeof s, &s) == 0;
-}
-double now_ns() {
-  return std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-struct alignas(64) Flag {
-  std::atomic<long> v{0};
-};
-}  // namespace
+#include "bench/dem/round_trip.hpp"
+
+using millsim::bench::Flag;
+using millsim::bench::now_ns;
+using millsim::bench::pin_to;
 
 int main(int argc, char** argv) {
   const int a = argc > 1 ? std::atoi(argv[1]) : 0, b = argc > 2 ? std::atoi(argv[2]) : 1;
@@ -43,38 +30,22 @@ int main(int argc, char** argv) {
                          "ROUND_TRIPS and LINES >= 1\n");
     return 1;
   }
-  bool ok_b = true;
-  Flag flag;
-  std::thread tb([&] {
-    ok_b = pin(b);
-    for (long i = 0; i < trips; ++i) {
-      while (flag.v.load(std::memory_order_acquire) != 2 * i + 1) {}
-      flag.v.store(2 * i + 2, std::memory_order_release);
-    }
-  });
-  if (!pin(a)) {
-    std::fprintf(stderr, "dem_core_to_core: cannot run on CPU %d\n", a);
-    flag.v.store(-1);
-    std::_Exit(1);
-  }
-  const double t0 = now_ns();
-  for (long i = 0; i < trips; ++i) {
-    flag.v.store(2 * i + 1, std::memory_order_release);
-    while (flag.v.load(std::memory_order_acquire) != 2 * i + 2) {}
-  }
-  const double rt = (now_ns() - t0) / static_cast<double>(trips);
-  tb.join();
-  if (!ok_b) {
-    std::fprintf(stderr, "dem_core_to_core: cannot run on CPU %d\n", b);
+  const double rt = millsim::bench::round_trip_ns(a, b, trips);
+  if (rt < 0) {
+    std::fprintf(stderr, "dem_core_to_core: cannot run on CPUs %d and %d\n", a, b);
     return 1;
   }
   // (2): B reads every line, then A writes every line; repeated.
+  if (!pin_to(a)) {
+    std::fprintf(stderr, "dem_core_to_core: cannot run on CPU %d\n", a);
+    return 1;
+  }
   const int reps = 2000;
   std::vector<double> buf(static_cast<std::size_t>(lines) * 8, 0.0);
   Flag phase;
   std::atomic<double> sink{0};
   std::thread tr([&] {
-    pin(b);
+    pin_to(b);
     for (int r = 0; r < reps; ++r) {
       while (phase.v.load(std::memory_order_acquire) != 2 * r + 1) {}
       double x = 0;

@@ -17,6 +17,10 @@
 // written after preparing, read instead of preparing when it exists for the same case and
 // prep times (for profiling sessions). PREP_THREADS=N prepares on N threads (default 1; a
 // large bed's steady state, e.g. 3-1.5 after 1.5 s of rotation, then takes half the time).
+// Before each block, the round trip of a cache line between the first two CPUs the process
+// may run on (bench/dem/round_trip.hpp, 20,000 round trips, outside the timing): the price of
+// the lines that cross between the threads, which moves with the host's placement of the VM's
+// vCPUs and with it the 2-thread speed-up of the small beds.
 // Prints particle-steps per second per block (wall clock, and per CPU second), the phase
 // profile of the block (Simulation::phase_times, thread 0 and the slowest thread), the
 // medians per configuration and the 2-thread speed-up (median of the per-repeat ratios), and
@@ -35,6 +39,7 @@
 #include <vector>
 
 #include "apps/checkpoint.hpp"
+#include "bench/dem/round_trip.hpp"
 #include "dem/run.hpp"
 #include "tests/dem/dem_test_util.hpp"
 
@@ -192,6 +197,14 @@ int main(int argc, char** argv) {
   struct Key { double skin; int th; bool operator<(const Key& o) const { return skin != o.skin ? skin < o.skin : th < o.th; } };
   std::map<Key, std::vector<double>> wall, cpu;
   std::map<double, std::vector<double>> ratio;
+  std::vector<int> cpus;  // the CPUs this process may run on (for the round trip)
+  {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    if (sched_getaffinity(0, sizeof set, &set) == 0)
+      for (int q = 0; q < CPU_SETSIZE && cpus.size() < 2; ++q)
+        if (CPU_ISSET(q, &set)) cpus.push_back(q);
+  }
   for (int r = 0; r < repeats; ++r)
     for (const double skin : skins) {
       double rate1 = 0;
@@ -212,6 +225,7 @@ int main(int argc, char** argv) {
         sim.set_prefetch_stream(prefetch);
         sim.request_rebuild();  // the list is rebuilt with this scene's skin, partitioned for th
         sim.step(1);          // ... outside the timing
+        const double rt = cpus.size() >= 2 ? millsim::bench::round_trip_ns(cpus[0], cpus[1], 20000) : -1;
         sim.reset_phase_times();
         const long rb0 = sim.rebuilds();
         const double a = wall_seconds(), ca = cpu_seconds();
@@ -228,6 +242,7 @@ int main(int argc, char** argv) {
                     r, 1e3 * sim.scene().skin_distance(), th, th > 1 ? "s" : " ", rate / 1e6, w,
                     per_cpu / 1e6, sim.rebuilds() - rb0, sim.touching_contacts(), sim.list_entries());
         std::printf("    motion digest %016llx\n", motion_digest(sim));
+        if (rt > 0) std::printf("    round trip between CPUs %d and %d before the block: %.1f ns\n", cpus[0], cpus[1], rt);
         if (th > 1) {
           std::printf("    partition: rows");
           for (const int v : sim.row_split()) std::printf(" %d", v);
