@@ -84,12 +84,12 @@ void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
       s.xref.size() != N || s.roll.size() != N || s.spc.size() != N || s.id.size() != N ||
       s.wmask.size() != N)
     bad("particle arrays of different lengths");
-  std::size_t wall_touching = 0;
+  std::size_t n_wall = 0;  // touching wall slots
   for (const auto m : s.wmask) {
     if (nslots_ < 32 && (m >> nslots_) != 0) bad("wall mask with a bit beyond the wall slots");
-    wall_touching += static_cast<std::size_t>(std::popcount(m));
+    n_wall += static_cast<std::size_t>(std::popcount(m));
   }
-  if (s.whist.size() != wall_touching || s.wlog.size() != wall_touching)
+  if (s.whist.size() != n_wall || s.wlog.size() != n_wall)
     bad("wall contact records do not match the wall mask (one per touching slot)");
   if (s.list_valid) {
     std::size_t touching = 0;
