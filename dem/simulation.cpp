@@ -2410,6 +2410,7 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
     const PairParams* p;
   };
   constexpr int kItems = kBatch;  // at most 3 per particle: a batch holds >= 42 particles
+  constexpr int kWallAhead = 6;   // candidates ahead (3 and 12 gave the same)
   Item it[kItems];
   Soa S;
   int ni = 0, m = 0;
@@ -2480,6 +2481,20 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
   };
   for (int e = 0; e < nc; ++e) {
     if (ni + 3 > kItems) apply();
+    // The wall records of the candidate kWallAhead places on, requested now: on a large bed
+    // the slots (3 x 128 bytes a particle, and the logs) are not in the caches, and the
+    // gather's first load of a touching slot waited on memory (3-1.5, 1 thread: the walls
+    // 10.3 -> 7.8 % of a step; 30-3 and 5-3 level). Only the slots the mask says touch.
+    if (e + kWallAhead < nc) {
+      const int i2 = cand[e + kWallAhead];
+      for (std::uint32_t mk = wmask_[i2]; mk != 0; mk &= mk - 1) {
+        const std::size_t s2 = static_cast<std::size_t>(i2) * nslots_ + static_cast<std::size_t>(std::countr_zero(mk));
+        const char* hp = reinterpret_cast<const char*>(&whist_[s2]);
+        __builtin_prefetch(hp, 1, 3);
+        __builtin_prefetch(hp + 64, 1, 3);  // ContactHist: two lines
+        if constexpr (F::log) __builtin_prefetch(&wlog_[s2], 1, 3);
+      }
+    }
     const int i = cand[e];
     const Vec3 x = pos_[i], v = vel_[i], w = omg_[i];
     const double r = rad_[i];
