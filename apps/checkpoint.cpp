@@ -144,9 +144,8 @@ Touching get_touching(const io::H5Reader& r, const std::string& g, const std::st
 // The positions of the touching wall slots, i * nslots + q for each set bit q of mask[i].
 std::vector<std::int64_t> wall_positions(const std::vector<std::uint32_t>& mask, std::int64_t nslots) {
   std::vector<std::int64_t> idx;
-  for (std::size_t i = 0; i < mask.size(); ++i)
-    for (int q = 0; q < 32; ++q)
-      if ((mask[i] >> q) & 1u) idx.push_back(static_cast<std::int64_t>(i) * nslots + q);
+  dem::for_each_wall_slot(mask.data(), mask.size(), static_cast<std::size_t>(nslots),
+                          [&](std::size_t k) { idx.push_back(static_cast<std::int64_t>(k)); });
   return idx;
 }
 

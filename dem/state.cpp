@@ -54,12 +54,10 @@ void Simulation::export_state(SimulationState& s) const {
   s.wmask.assign(wmask_.begin(), wmask_.end());
   s.whist.clear();
   s.wlog.clear();
-  for (std::size_t i = 0; i < wmask_.size(); ++i)
-    for (std::uint32_t b = wmask_[i]; b != 0; b &= b - 1) {
-      const std::size_t k = i * static_cast<std::size_t>(nslots_) + static_cast<std::size_t>(std::countr_zero(b));
-      s.whist.push_back(whist_[k]);
-      s.wlog.push_back(wlog_[k]);
-    }
+  for_each_wall_slot(wmask_.data(), wmask_.size(), static_cast<std::size_t>(nslots_), [&](std::size_t k) {
+    s.whist.push_back(whist_[k]);
+    s.wlog.push_back(wlog_[k]);
+  });
   s.row = row_;
   s.nbr = nbr_;
   const bool logging = logs_contacts();
@@ -138,13 +136,12 @@ void Simulation::import_state(const SimulationState& s, Spectrum* spec) {
   wlog_.assign(N * static_cast<std::size_t>(nslots_), LogHist{});
   {
     std::size_t u = 0;  // the touching slots' records, in (particle, slot) order
-    for (std::size_t i = 0; i < N; ++i)
-      for (std::uint32_t b = wmask_[i]; b != 0; b &= b - 1, ++u) {
-        const std::size_t k = i * static_cast<std::size_t>(nslots_) + static_cast<std::size_t>(std::countr_zero(b));
-        whist_[k] = s.whist[u];
-        whist_[k].touching = 1;  // the mask says so
-        wlog_[k] = s.wlog[u];
-      }
+    for_each_wall_slot(wmask_.data(), N, static_cast<std::size_t>(nslots_), [&](std::size_t k) {
+      whist_[k] = s.whist[u];
+      whist_[k].touching = 1;  // the mask says so
+      wlog_[k] = s.wlog[u];
+      ++u;
+    });
   }
   // Per-species constants from the scene (set_species_constants, as add_particle).
   gather_species_constants();

@@ -22,6 +22,7 @@
 // Random numbers are used only at insertion (before the first step), so there is no random
 // state to keep. The per-species constants (mass, inertia, radius) are recomputed from the
 // scene, which the apps layer checks is the same case text.
+#include <bit>
 #include <cstdint>
 #include <stdexcept>
 #include <string>
@@ -69,6 +70,15 @@ struct SimulationState {
   std::vector<LogHist> lhist;
   std::vector<int> row_split, part_split;
 };
+
+// The touching wall slots of a mask array (SimulationState::wmask, the engine's wall masks):
+// f(k) for the position k = i * nslots + q of every set bit q of mask[i], in (particle, slot)
+// order, the order of SimulationState::whist.
+template <class Fn>
+void for_each_wall_slot(const std::uint32_t* mask, std::size_t n, std::size_t nslots, Fn&& f) {
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t b = mask[i]; b != 0; b &= b - 1) f(i * nslots + static_cast<std::size_t>(std::countr_zero(b)));
+}
 
 // Where run_mill is in the procedure of science.md §5, and what it has gathered so far.
 enum class MillPhase : int { Settle = 0, Spinup = 1, Sample = 2 };
