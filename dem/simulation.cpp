@@ -2863,17 +2863,18 @@ void Simulation::flush_open_contacts() {
                static_cast<std::int16_t>(spc_[i]), static_cast<std::int16_t>(spc_[j]),
                static_cast<std::int16_t>(p.log_type)});
     });
-  for (std::size_t i = 0; i < pos_.size(); ++i)
-    for (int q = 0; q < nslots_; ++q) {
-      if (!wall_touching(i, q)) continue;
-      const int wt = (scene_.mill.enabled && q < (scene_.effects.lifters ? 5 : 3)) ? 0
-                     : (scene_.mill.enabled ? 1 + q - (scene_.effects.lifters ? 5 : 3) : q);
-      const PairParams& p = wp_[spc_[i] * n_wall_types_ + wt];
-      if (p.log_type < 0) continue;
-      const LogHist& l = wlog_[i * nslots_ + q];
-      emit(0, {l.t_start, t_, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak, id_[i], -1 - q,
-               static_cast<std::int16_t>(spc_[i]), -1, static_cast<std::int16_t>(p.log_type)});
-    }
+  const std::size_t ns = static_cast<std::size_t>(nslots_);
+  for_each_wall_slot(wmask_.data(), wmask_.size(), ns, [&](std::size_t k) {
+    const std::size_t i = k / ns;
+    const int q = static_cast<int>(k % ns);
+    const int wt = (scene_.mill.enabled && q < (scene_.effects.lifters ? 5 : 3)) ? 0
+                   : (scene_.mill.enabled ? 1 + q - (scene_.effects.lifters ? 5 : 3) : q);
+    const PairParams& p = wp_[spc_[i] * n_wall_types_ + wt];
+    if (p.log_type < 0) return;
+    const LogHist& l = wlog_[k];
+    emit(0, {l.t_start, t_, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak, id_[i], -1 - q,
+             static_cast<std::int16_t>(spc_[i]), -1, static_cast<std::int16_t>(p.log_type)});
+  });
 }
 
 std::size_t Simulation::touching_contacts() const {
@@ -2904,9 +2905,8 @@ MechanicalEnergy Simulation::mechanical_energy() const {
   for_each_touching([&](std::size_t, int, const ContactHist& h, const LogHist*) {
     e.elastic += h.un + h.ut_prev;
   });
-  for (std::size_t i = 0; i < pos_.size(); ++i)
-    for (int q = 0; q < nslots_; ++q)
-      if (wall_touching(i, q)) e.elastic += whist_[i * nslots_ + q].un + whist_[i * nslots_ + q].ut_prev;
+  for_each_wall_slot(wmask_.data(), wmask_.size(), static_cast<std::size_t>(nslots_),
+                     [&](std::size_t k) { e.elastic += whist_[k].un + whist_[k].ut_prev; });
   return e;
 }
 
