@@ -859,8 +859,8 @@ Simulation::Simulation(const Scene& scene, int threads) : scene_(scene) {
       }
       wp_[s * n_wall_types_ + w] = p;
     }
-  nslots_ = (scene_.mill.enabled ? (scene_.effects.lifters ? 5 : 3) : 0) +
-            static_cast<int>(scene_.planes.size());
+  mill_slots_ = scene_.mill.enabled ? (scene_.effects.lifters ? 5 : 3) : 0;
+  nslots_ = mill_slots_ + static_cast<int>(scene_.planes.size());
   fbuf_.resize(nthreads_);
   tbuf_.resize(nthreads_);
   rbuf_.resize(nthreads_);
@@ -2486,14 +2486,14 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
     // gather's first load of a touching slot waited on memory (3-1.5, 1 thread: the walls
     // 10.3 -> 7.8 % of a step; 30-3 and 5-3 level). Only the slots the mask says touch.
     if (e + kWallAhead < nc) {
-      const int i2 = cand[e + kWallAhead];
-      for (std::uint32_t mk = wmask_[i2]; mk != 0; mk &= mk - 1) {
-        const std::size_t s2 = static_cast<std::size_t>(i2) * nslots_ + static_cast<std::size_t>(std::countr_zero(mk));
+      const std::size_t i2 = static_cast<std::size_t>(cand[e + kWallAhead]), ns = static_cast<std::size_t>(nslots_);
+      for_each_wall_slot(&wmask_[i2], 1, ns, [&](std::size_t q) {
+        const std::size_t s2 = i2 * ns + q;
         const char* hp = reinterpret_cast<const char*>(&whist_[s2]);
         __builtin_prefetch(hp, 1, 3);
         __builtin_prefetch(hp + 64, 1, 3);  // ContactHist: two lines
         if constexpr (F::log) __builtin_prefetch(&wlog_[s2], 1, 3);
-      }
+      });
     }
     const int i = cand[e];
     const Vec3 x = pos_[i], v = vel_[i], w = omg_[i];
@@ -2867,8 +2867,7 @@ void Simulation::flush_open_contacts() {
   for_each_wall_slot(wmask_.data(), wmask_.size(), ns, [&](std::size_t k) {
     const std::size_t i = k / ns;
     const int q = static_cast<int>(k % ns);
-    const int wt = (scene_.mill.enabled && q < (scene_.effects.lifters ? 5 : 3)) ? 0
-                   : (scene_.mill.enabled ? 1 + q - (scene_.effects.lifters ? 5 : 3) : q);
+    const int wt = q < mill_slots_ ? 0 : (scene_.mill.enabled ? 1 + q - mill_slots_ : q);
     const PairParams& p = wp_[spc_[i] * n_wall_types_ + wt];
     if (p.log_type < 0) return;
     const LogHist& l = wlog_[k];

@@ -276,7 +276,8 @@ class Simulation {
   int nthreads_ = 1;
   int ns_ = 0;              // species
   int n_wall_types_ = 0;    // mill (1) + planes
-  int nslots_ = 0;          // wall slots per particle
+  int mill_slots_ = 0;      // wall slots of the mill (shell and caps, and lifters): slots [0, mill_slots_), wall type 0
+  int nslots_ = 0;          // wall slots per particle: the mill's, then one per plane (wall type 1 + plane)
   std::vector<PairParams> pp_;   // [sa * ns + sb]
   std::vector<PairParams> wp_;   // [s * n_wall_types + w]
   std::vector<double> spmass_, spinertia_;
