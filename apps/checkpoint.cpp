@@ -55,6 +55,11 @@ void put_hist(io::H5Writer& h, const std::string& g, const std::vector<dem::Cont
   }
   h.write(g + "_values", d, {v.size(), U(kHistD)}, "SI (spring m, forces N, energies J)");
   h.write(g + "_flags", k, {v.size(), U(2)}, "1");
+  // Largest overlap (normal laws with memory; 0 for the others). Absent in older files: 0.
+  std::vector<double> dm;
+  dm.reserve(v.size());
+  for (const auto& c : v) dm.push_back(c.dmax);
+  h.write(g + "_dmax", dm, {v.size()}, "m");
 }
 std::vector<dem::ContactHist> get_hist(const io::H5Reader& r, const std::string& g) {
   const auto d = r.read_doubles(g + "_values");
@@ -72,8 +77,13 @@ std::vector<dem::ContactHist> get_hist(const io::H5Reader& r, const std::string&
     c.fnd_prev = p[12];
     c.ut_prev = p[13];
     c.un = p[14];
-    c.touching = static_cast<std::int32_t>(k[2 * i]);
-    c.key = static_cast<std::int32_t>(k[2 * i + 1]);
+    c.touching = static_cast<std::int16_t>(k[2 * i]);
+    c.key = static_cast<std::int16_t>(k[2 * i + 1]);
+  }
+  if (r.has(g + "_dmax")) {
+    const auto dm = r.read_doubles(g + "_dmax");
+    if (dm.size() != n) throw io::H5Error(r.path() + ": " + g + "_dmax: bad shape");
+    for (std::size_t i = 0; i < n; ++i) v[i].dmax = static_cast<float>(dm[i]);
   }
   return v;
 }

@@ -1,5 +1,7 @@
 #include "apps/dem_case.hpp"
 
+#include "dem/contact_laws.hpp"
+
 #include <cmath>
 #include <numbers>
 #include <sstream>
@@ -94,6 +96,13 @@ dem::Scene read_dem_scene(const io::Case& c) {
   s.gravity = c.has("dem.gravity") ? get_vec3(c, "dem.gravity") : dem::Vec3{0, -9.81, 0};
   s.attraction = c.get_choice("dem.attraction", "allow", {"allow", "clip"}) == "clip" ? dem::Attraction::Clip
                                                                                       : dem::Attraction::Allow;
+  {  // The normal contact law (dem/contact_laws.hpp), and the linear law's stiffness speed.
+    std::vector<std::string> laws(dem::Laws::names.begin(), dem::Laws::names.end());
+    s.normal_law = dem::law_index(c.get_choice("dem.contact.normal", "viscous", laws));
+    s.char_velocity = c.get_double("dem.contact.characteristic_velocity", 1.0, Range::open_closed(0, 1000));
+    if (c.has("dem.contact.characteristic_velocity") && s.normal_law != dem::law_index("linear"))
+      c.fail("dem.contact.characteristic_velocity", "only the linear law has a characteristic velocity");
+  }
   s.feed_feed_charge = c.get_choice("dem.feed_feed_charge", "whole", {"whole", "compliance"});
   if (c.has("dem.dt") && c.has("dem.dt_rayleigh_fraction"))
     c.fail("dem.dt", "give either dt or dt_rayleigh_fraction, not both");

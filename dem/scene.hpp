@@ -114,6 +114,8 @@ struct Scene {
   Vec3 gravity{0.0, -9.81, 0.0};
   Effects effects;
   Attraction attraction = Attraction::Allow;
+  int normal_law = 0;                 // index into Laws (contact_laws.hpp): 0 viscous
+  double char_velocity = 1.0;         // m/s, the linear law's stiffness is Hertz's at this speed
   std::string feed_feed_charge = "whole";  // "whole" | "compliance" (science.md §3)
   double dt = 0.0;                    // s; 0: dt_rayleigh_fraction * T_R
   double dt_rayleigh_fraction = 0.2;  // used when dt == 0

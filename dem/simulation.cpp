@@ -35,23 +35,26 @@ constexpr double kPi = std::numbers::pi;
 // Uniform double in [0, 1) from a 64-bit engine (same on every platform).
 inline double uniform01(std::mt19937_64& g) { return static_cast<double>(g() >> 11) * 0x1.0p-53; }
 
-// Pair parameters of science.md §4 for bodies a, b (b_wall: infinite radius and mass).
+// Pair parameters of science.md §4 for bodies a, b (b_wall: infinite radius and mass): the
+// effective moduli, then the normal law's constants (law_*.hpp) and Mindlin's (Eq. 12).
 PairParams make_params(const Material& ma, const Material& mb, double ra, double rb, double massa,
-                       double massb, bool b_wall, const Interaction& in) {
+                       double massb, bool b_wall, const Interaction& in, const Scene& scene) {
   PairParams p;
   const double Ea = ma.youngs(), Eb = mb.youngs();
-  const double estar = 1.0 / ((1 - ma.poisson * ma.poisson) / Ea + (1 - mb.poisson * mb.poisson) / Eb);
-  const double gstar = 1.0 / ((2 - ma.poisson) / ma.shear_modulus + (2 - mb.poisson) / mb.shear_modulus);
-  const double rstar = b_wall ? ra : 1.0 / (1.0 / ra + 1.0 / rb);
-  const double mstar = b_wall ? massa : 1.0 / (1.0 / massa + 1.0 / massb);
+  PairModuli mod;
+  mod.estar = 1.0 / ((1 - ma.poisson * ma.poisson) / Ea + (1 - mb.poisson * mb.poisson) / Eb);
+  mod.gstar = 1.0 / ((2 - ma.poisson) / ma.shear_modulus + (2 - mb.poisson) / mb.shear_modulus);
+  mod.rstar = b_wall ? ra : 1.0 / (1.0 / ra + 1.0 / rb);
+  mod.mstar = b_wall ? massa : 1.0 / (1.0 / massa + 1.0 / massb);
+  mod.restitution = in.restitution;
+  mod.char_velocity = scene.char_velocity;
+  with_law(scene.normal_law, [&](auto law) { decltype(law)::params(p, mod); });
   const double le = std::log(in.restitution);
   const double beta = le / std::sqrt(le * le + kPi * kPi);
   const double c56 = 2.0 * std::sqrt(5.0 / 6.0);
-  const double sr = std::sqrt(rstar);
-  p.kn = 4.0 / 3.0 * estar * sr;                               // Eq. 8
-  p.cn = -c56 * beta * std::sqrt(2.0 * estar * sr * mstar);      // Eq. 8, S_n = 2E* sqrt(R* d)
-  p.kt = 8.0 * gstar * sr;                                       // S_t = 8 G* sqrt(R* d)
-  p.ct = -c56 * beta * std::sqrt(8.0 * gstar * sr * mstar);      // Eq. 12
+  const double sr = std::sqrt(mod.rstar);
+  p.kt = 8.0 * mod.gstar * sr;                                     // S_t = 8 G* sqrt(R* d)
+  p.ct = -c56 * beta * std::sqrt(8.0 * mod.gstar * sr * mod.mstar);  // Eq. 12
   p.mu_s = in.sliding_friction;
   p.mu_r = in.rolling_friction;
   p.m_R = b_wall ? 2.0 * massa : 2.0 * massa * massb / (massa + massb);  // Eq. 17
@@ -98,16 +101,18 @@ struct alignas(64) Soa {
   double fx[kBatch], fy[kBatch], fz[kBatch];        // force on a
   double cx[kBatch], cy[kBatch], cz[kBatch];        // n x ft
   double fn[kBatch], un[kBatch], wdn[kBatch], wdt[kBatch], wsl[kBatch], delta[kBatch], vn[kBatch];
+  double unp[kBatch], dmx[kBatch];                  // laws with memory: un of the previous step, delta_max
 };
 
-// The contact step of eval_contact (contact.hpp: Eqs. 8, 12, 18) for the m contacts of a batch,
-// same operations in the same order, branch-free, in three short loops: each chains square
-// roots and divisions, and a short loop body lets the core keep many contacts in flight (one
-// long body was bound by that chain's latency).
+// The contact step of eval_contact (contact.hpp) for the m contacts of a batch: the same law
+// functions (the normal law Law, contact_laws.hpp; the tangential law, contact_tangential.hpp)
+// on the lanes of the batch, branch-free, in three short loops: each chains square roots and
+// divisions, and a short loop body lets the core keep many contacts in flight (one long body
+// was bound by that chain's latency).
 // Pair (Geometry): the normal and overlap from the centre distance, vrel from the velocities.
 // Wall (!Geometry): the gather put the unit normal in dx, dy, dz, vrel in dvx, dvy, dvz and the
 // overlap in delta (wall_forces' geometry, its expressions), so only delta^(1/2), delta^(1/4).
-template <bool Tangential, bool Clip, bool Geometry = true>
+template <class Law, bool Tangential, bool Clip, bool Geometry = true>
 [[gnu::always_inline]] inline void contact_step(Soa& S, int m, double dt) {
   if constexpr (!Geometry) {
 #pragma omp simd
@@ -139,97 +144,87 @@ template <bool Tangential, bool Clip, bool Geometry = true>
   for (int u = 0; u < m; ++u) {
     const double nx = S.dx[u], ny = S.dy[u], nz = S.dz[u];
     const double vx = S.dvx[u], vy = S.dvy[u], vz = S.dvz[u];
-    const double delta = S.delta[u], sd = S.r2[u], qd = S.sr[u];
     const double vn = vx * nx + vy * ny + vz * nz;
-    // Eq. 8
-    const double fne = S.kn[u] * delta * sd;
-    S.un[u] = 0.4 * fne * delta;
-    double fnd = -S.cn[u] * qd * vn;
-    double fn = fne + fnd;
-    if constexpr (Clip) {
-      const bool neg = fn < 0.0;
-      fnd = neg ? -fne : fnd;
-      fn = neg ? 0.0 : fn;
-    }
-    S.wdn[u] = -0.5 * (S.fnd[u] + fnd) * vn * dt;
-    S.fnd[u] = fnd;
+    const double unp = Law::memory ? S.unp[u] : 0.0;
+    const double dmx = Law::memory ? S.dmx[u] : 0.0;
+    const NormalStep ns =
+        Law::template step<Clip>(NormalIn{S.kn[u], S.cn[u], S.delta[u], S.r2[u], S.sr[u], vn, S.fnd[u], unp, dmx, dt});
+    S.un[u] = ns.un;
+    S.wdn[u] = ns.wd;
+    S.fnd[u] = ns.fw;
+    if constexpr (Law::memory) S.dmx[u] = ns.dmax;
+    const double fn = ns.fn;
     S.fn[u] = fn;
     S.vn[u] = vn;
     S.fx[u] = fn * nx; S.fy[u] = fn * ny; S.fz[u] = fn * nz;
     if constexpr (Tangential) {
-      const double vtx = vx - vn * nx, vty = vy - vn * ny, vtz = vz - vn * nz;
-      // Spring rotated into the current tangent plane, magnitude kept (Eq. 12).
-      double sx = S.sx[u], sy = S.sy[u], sz = S.sz[u];
-      const double s2 = sx * sx + sy * sy + sz * sz;
-      const double sn = sx * nx + sy * ny + sz * nz;
-      double rx = sx - sn * nx, ry = sy - sn * ny, rz = sz - sn * nz;
-      const double s2n = rx * rx + ry * ry + rz * rz;
-      const double facv = std::sqrt(s2 / s2n);  // every lane, then selected
-      const double fac = s2n > 0.0 ? facv : 1.0;
-      rx *= fac; ry *= fac; rz *= fac;
-      const bool rot = s2 > 0.0;
-      sx = rot ? rx : sx; sy = rot ? ry : sy; sz = rot ? rz : sz;
-      S.sx[u] = sx + vtx * dt; S.sy[u] = sy + vty * dt; S.sz[u] = sz + vtz * dt;
-      S.dvx[u] = vtx; S.dvy[u] = vty; S.dvz[u] = vtz;  // now: vt
+      const TangentialSpring ts = tangential_spring(nx, ny, nz, vx, vy, vz, vn, S.sx[u], S.sy[u], S.sz[u], dt);
+      S.sx[u] = ts.sx; S.sy[u] = ts.sy; S.sz[u] = ts.sz;
+      S.dvx[u] = ts.vtx; S.dvy[u] = ts.vty; S.dvz[u] = ts.vtz;  // now: vt
     }
   }
   if constexpr (Tangential) {
 #pragma omp simd
     for (int u = 0; u < m; ++u) {
       const double nx = S.dx[u], ny = S.dy[u], nz = S.dz[u];
-      const double vtx = S.dvx[u], vty = S.dvy[u], vtz = S.dvz[u];
-      const double fn = S.fn[u];
-      double sx = S.sx[u], sy = S.sy[u], sz = S.sz[u];
-      const double st = S.kt[u] * S.r2[u];
-      const double gt = S.ct[u] * S.sr[u];
-      double tsx = -st * sx, tsy = -st * sy, tsz = -st * sz;
-      double tdx = -gt * vtx, tdy = -gt * vty, tdz = -gt * vtz;
-      double ftx = tsx + tdx, fty = tsy + tdy, ftz = tsz + tdz;
-      const double fmax = S.mus[u] * std::fabs(fn);
-      const double ft2 = ftx * ftx + fty * fty + ftz * ftz;
-      // Coulomb limit: force at mu_s |F_n|, spring truncated to it, no damping part.
-      const bool slide = ft2 > fmax * fmax;
-      const double scv = fmax / std::sqrt(ft2);
-      const double sc = slide ? scv : 1.0;
-      ftx *= sc; fty *= sc; ftz *= sc;
-      const double ist = -1.0 / st;
-      sx = slide ? ftx * ist : sx; sy = slide ? fty * ist : sy; sz = slide ? ftz * ist : sz;
-      tsx = slide ? ftx : tsx; tsy = slide ? fty : tsy; tsz = slide ? ftz : tsz;
-      tdx = slide ? 0.0 : tdx; tdy = slide ? 0.0 : tdy; tdz = slide ? 0.0 : tdz;
-      const double ut = 0.5 * st * (sx * sx + sy * sy + sz * sz);
-      S.wdt[u] = -0.5 * ((S.tdx[u] + tdx) * vtx + (S.tdy[u] + tdy) * vty + (S.tdz[u] + tdz) * vtz) * dt;
-      S.wsl[u] = -0.5 * ((S.tsx[u] + tsx) * vtx + (S.tsy[u] + tsy) * vty + (S.tsz[u] + tsz) * vtz) * dt -
-                 (ut - S.ut[u]);
-      S.sx[u] = sx; S.sy[u] = sy; S.sz[u] = sz;
-      S.tdx[u] = tdx; S.tdy[u] = tdy; S.tdz[u] = tdz;
-      S.tsx[u] = tsx; S.tsy[u] = tsy; S.tsz[u] = tsz;
-      S.ut[u] = ut;
-      S.fx[u] += ftx; S.fy[u] += fty; S.fz[u] += ftz;
+      const TangentialForce tf =
+          tangential_force(S.kt[u] * S.r2[u], S.ct[u] * S.sr[u], S.mus[u], S.fn[u], S.dvx[u], S.dvy[u], S.dvz[u],
+                           S.sx[u], S.sy[u], S.sz[u], S.tdx[u], S.tdy[u], S.tdz[u], S.tsx[u], S.tsy[u], S.tsz[u],
+                           S.ut[u], dt);
+      S.wdt[u] = tf.wdt;
+      S.wsl[u] = tf.wsl;
+      S.sx[u] = tf.sx; S.sy[u] = tf.sy; S.sz[u] = tf.sz;
+      S.tdx[u] = tf.tdx; S.tdy[u] = tf.tdy; S.tdz[u] = tf.tdz;
+      S.tsx[u] = tf.tsx; S.tsy[u] = tf.tsy; S.tsz[u] = tf.tsz;
+      S.ut[u] = tf.ut;
+      S.fx[u] += tf.ftx; S.fy[u] += tf.fty; S.fz[u] += tf.ftz;
       // n x ft (torques: tau_a = -R_a n x ft, tau_b = -R_b n x ft)
-      S.cx[u] = ny * ftz - nz * fty;
-      S.cy[u] = nz * ftx - nx * ftz;
-      S.cz[u] = nx * fty - ny * ftx;
+      S.cx[u] = ny * tf.ftz - nz * tf.fty;
+      S.cy[u] = nz * tf.ftx - nx * tf.ftz;
+      S.cz[u] = nx * tf.fty - ny * tf.ftx;
     }
   }
 }
 
 // Compiled for AVX-512, AVX2 and generic x86-64, chosen at run time (the lanes are
 // independent and -ffp-contract=off forbids fused multiply-adds: every clone computes the
-// same bits as the generic code, only more contacts at once).
+// same bits as the generic code, only more contacts at once). One set per law of the list
+// (the law's tag selects the overload).
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #define MILLSIM_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
 #else
 #define MILLSIM_CLONES
 #endif
-MILLSIM_CLONES void contact_step_tc(Soa& S, int m, double dt) { contact_step<true, true>(S, m, dt); }
-MILLSIM_CLONES void contact_step_t(Soa& S, int m, double dt) { contact_step<true, false>(S, m, dt); }
-MILLSIM_CLONES void contact_step_c(Soa& S, int m, double dt) { contact_step<false, true>(S, m, dt); }
-MILLSIM_CLONES void contact_step_n(Soa& S, int m, double dt) { contact_step<false, false>(S, m, dt); }
-// Wall contacts (normal, vrel, overlap given).
-MILLSIM_CLONES void wall_step_tc(Soa& S, int m, double dt) { contact_step<true, true, false>(S, m, dt); }
-MILLSIM_CLONES void wall_step_t(Soa& S, int m, double dt) { contact_step<true, false, false>(S, m, dt); }
-MILLSIM_CLONES void wall_step_c(Soa& S, int m, double dt) { contact_step<false, true, false>(S, m, dt); }
-MILLSIM_CLONES void wall_step_n(Soa& S, int m, double dt) { contact_step<false, false, false>(S, m, dt); }
+template <class Law> struct LawTag {};
+#define MILLSIM_LAW_STEPS(L)                                                                                       \
+  MILLSIM_CLONES void contact_step_tc(LawTag<L>, Soa& S, int m, double dt) { contact_step<L, true, true>(S, m, dt); }   \
+  MILLSIM_CLONES void contact_step_t(LawTag<L>, Soa& S, int m, double dt) { contact_step<L, true, false>(S, m, dt); }   \
+  MILLSIM_CLONES void contact_step_c(LawTag<L>, Soa& S, int m, double dt) { contact_step<L, false, true>(S, m, dt); }   \
+  MILLSIM_CLONES void contact_step_n(LawTag<L>, Soa& S, int m, double dt) { contact_step<L, false, false>(S, m, dt); }  \
+  MILLSIM_CLONES void wall_step_tc(LawTag<L>, Soa& S, int m, double dt) { contact_step<L, true, true, false>(S, m, dt); } \
+  MILLSIM_CLONES void wall_step_t(LawTag<L>, Soa& S, int m, double dt) { contact_step<L, true, false, false>(S, m, dt); } \
+  MILLSIM_CLONES void wall_step_c(LawTag<L>, Soa& S, int m, double dt) { contact_step<L, false, true, false>(S, m, dt); } \
+  MILLSIM_CLONES void wall_step_n(LawTag<L>, Soa& S, int m, double dt) { contact_step<L, false, false, false>(S, m, dt); }
+MILLSIM_LAW_STEPS(ViscousHertz)
+MILLSIM_LAW_STEPS(HysteresisHertz)
+MILLSIM_LAW_STEPS(LinearDashpot)
+#undef MILLSIM_LAW_STEPS
+// The batch's step for kernel F (pair or wall).
+template <class F, bool Geometry>
+[[gnu::always_inline]] inline void batch_step(Soa& S, int m, double dt) {
+  constexpr LawTag<typename F::law> tag{};
+  if constexpr (Geometry) {
+    if constexpr (F::tangential && F::clip) contact_step_tc(tag, S, m, dt);
+    else if constexpr (F::tangential) contact_step_t(tag, S, m, dt);
+    else if constexpr (F::clip) contact_step_c(tag, S, m, dt);
+    else contact_step_n(tag, S, m, dt);
+  } else {
+    if constexpr (F::tangential && F::clip) wall_step_tc(tag, S, m, dt);
+    else if constexpr (F::tangential) wall_step_t(tag, S, m, dt);
+    else if constexpr (F::clip) wall_step_c(tag, S, m, dt);
+    else wall_step_n(tag, S, m, dt);
+  }
+}
 // eval_contact's updates of the history h, the energy accumulators and the impact log lh
 // (Log kernels) from contact u of a batch computed by contact_step: the same operations in
 // the same order (a fresh contact starts from empty records). Returns the force on a.
@@ -243,6 +238,7 @@ template <class F>
   h.un = S.un[u];
   acc.d_normal += S.wdn[u];
   h.fnd_prev = S.fnd[u];
+  if constexpr (F::law::memory) h.dmax = static_cast<float>(S.dmx[u]);
   if constexpr (F::tangential) {
     h.spring = Vec3{S.sx[u], S.sy[u], S.sz[u]};
     acc.d_tangential += S.wdt[u];
@@ -833,7 +829,7 @@ Simulation::Simulation(const Scene& scene, int threads) : scene_(scene) {
       const auto& sb = scene_.species[b];
       PairParams p = make_params(scene_.materials[sa.material], scene_.materials[sb.material],
                                  sa.radius, sb.radius, spmass_[a], spmass_[b], false,
-                                 scene_.interaction(sa.material, sb.material));
+                                 scene_.interaction(sa.material, sb.material), scene_);
       const bool fa = sa.role == Role::Feed, fb = sb.role == Role::Feed;
       if (logging) {
         if (fa && fb) p.log_type = static_cast<int>(ContactType::FeedFeed);
@@ -852,7 +848,7 @@ Simulation::Simulation(const Scene& scene, int threads) : scene_(scene) {
       const auto& sp = scene_.species[s];
       PairParams p = make_params(scene_.materials[sp.material], scene_.materials[wall_mat[w]],
                                  sp.radius, 0.0, spmass_[s], 0.0, true,
-                                 scene_.interaction(sp.material, wall_mat[w]));
+                                 scene_.interaction(sp.material, wall_mat[w]), scene_);
       if (logging) {
         if (sp.role == Role::Feed) p.log_type = static_cast<int>(ContactType::FeedVessel);
         else if (scene_.log_all_contacts) p.log_type = kLogMediaVessel;
@@ -1957,13 +1953,16 @@ void Simulation::end_unmatched(bool logging) {
     LogHist none{};
     LogHist& l = c.l ? *c.l : none;
     ContactHist& h = *c.h;
-    if (scene_.effects.tangential) {
-      if (logging) end_contact<Flags<true, false, true, false>>(n, vrel, dt_, h, &l, acc);
-      else end_contact<Flags<true, false, false, false>>(n, vrel, dt_, h, nullptr, acc);
-    } else {
-      if (logging) end_contact<Flags<false, false, true, false>>(n, vrel, dt_, h, &l, acc);
-      else end_contact<Flags<false, false, false, false>>(n, vrel, dt_, h, nullptr, acc);
-    }
+    with_law(scene_.normal_law, [&](auto law) {
+      using L = decltype(law);
+      if (scene_.effects.tangential) {
+        if (logging) end_contact<Flags<true, false, true, false, L>>(n, vrel, dt_, h, &l, acc);
+        else end_contact<Flags<true, false, false, false, L>>(n, vrel, dt_, h, nullptr, acc);
+      } else {
+        if (logging) end_contact<Flags<false, false, true, false, L>>(n, vrel, dt_, h, &l, acc);
+        else end_contact<Flags<false, false, false, false, L>>(n, vrel, dt_, h, nullptr, acc);
+      }
+    });
     const PairParams& p = pp_[spc_[i] * ns_ + spc_[j]];
     if (logging && p.log_type >= 0) {
       tev_[0].push_back({l.t_start, t_rebuild_, l.ed_n, l.ed_t, l.e_coll, l.f_peak,
@@ -2123,6 +2122,7 @@ void Simulation::pair_forces(int tid, double t) {
       first[m] = fresh;
       if (fresh) {  // eval_contact: h = ContactHist{}
         S.fnd[m] = 0;
+        if constexpr (F::law::memory) { S.unp[m] = 0; S.dmx[m] = 0; }
         if constexpr (F::tangential) {
           S.sx[m] = S.sy[m] = S.sz[m] = 0;
           S.tdx[m] = S.tdy[m] = S.tdz[m] = 0;
@@ -2132,6 +2132,7 @@ void Simulation::pair_forces(int tid, double t) {
       } else {
         const ContactHist& h = lh[q];
         S.fnd[m] = h.fnd_prev;
+        if constexpr (F::law::memory) { S.unp[m] = h.un; S.dmx[m] = h.dmax; }
         if constexpr (F::tangential) {
           S.sx[m] = h.spring.x; S.sy[m] = h.spring.y; S.sz[m] = h.spring.z;
           S.tdx[m] = h.ftd_prev.x; S.tdy[m] = h.ftd_prev.y; S.tdz[m] = h.ftd_prev.z;
@@ -2143,10 +2144,7 @@ void Simulation::pair_forces(int tid, double t) {
       ++m;
     }
     // (2b) The contact step (see contact_step).
-    if constexpr (F::tangential && F::clip) contact_step_tc(S, m, dt);
-    else if constexpr (F::tangential) contact_step_t(S, m, dt);
-    else if constexpr (F::clip) contact_step_c(S, m, dt);
-    else contact_step_n(S, m, dt);
+    batch_step<F, true>(S, m, dt);
     // (3) Apply, in list order.
     m = 0;
     RowAcc ra = row;
@@ -2415,10 +2413,7 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
   Soa S;
   int ni = 0, m = 0;
   auto apply = [&]() {
-    if constexpr (F::tangential && F::clip) wall_step_tc(S, m, dt);
-    else if constexpr (F::tangential) wall_step_t(S, m, dt);
-    else if constexpr (F::clip) wall_step_c(S, m, dt);
-    else wall_step_n(S, m, dt);
+    batch_step<F, false>(S, m, dt);
     int cur = -1;
     std::uint32_t mask = 0;
     Vec3 f{}, tq{};
@@ -2517,6 +2512,7 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
       S.delta[m] = delta;
       S.kn[m] = p->kn; S.cn[m] = p->cn;
       S.fnd[m] = fresh ? 0.0 : h.fnd_prev;
+      if constexpr (F::law::memory) { S.unp[m] = fresh ? 0.0 : h.un; S.dmx[m] = fresh ? 0.0 : h.dmax; }
       if constexpr (F::tangential) {
         S.kt[m] = p->kt; S.ct[m] = p->ct; S.mus[m] = p->mu_s;
         if (fresh) {  // eval_contact: h = ContactHist{}
@@ -2909,10 +2905,11 @@ MechanicalEnergy Simulation::mechanical_energy() const {
   return e;
 }
 
-// Kernel table: one instantiation per effect combination, chosen once per step() call.
+// Kernel table: one instantiation per normal law and effect combination, chosen once per
+// step() call.
 namespace {
-template <std::size_t I>
-using FlagsOf = Flags<(I & 1) != 0, (I & 2) != 0, (I & 4) != 0, (I & 8) != 0>;
+template <std::size_t I, class Law>
+using FlagsOf = Flags<(I & 1) != 0, (I & 2) != 0, (I & 4) != 0, (I & 8) != 0, Law>;
 }
 
 void Simulation::step(std::int64_t n) {
@@ -2934,14 +2931,17 @@ void Simulation::step_region(std::int64_t n) {
   const bool log = logs_contacts();
   const int idx = (e.tangential ? 1 : 0) | (e.rolling ? 2 : 0) | (log ? 4 : 0) |
                   (scene_.attraction == Attraction::Clip ? 8 : 0);
-  switch (idx) {
-#define MILLSIM_K(I) case I: run_steps<FlagsOf<I>>(n); break;
-    MILLSIM_K(0) MILLSIM_K(1) MILLSIM_K(2) MILLSIM_K(3) MILLSIM_K(4) MILLSIM_K(5) MILLSIM_K(6)
-    MILLSIM_K(7) MILLSIM_K(8) MILLSIM_K(9) MILLSIM_K(10) MILLSIM_K(11) MILLSIM_K(12)
-    MILLSIM_K(13) MILLSIM_K(14) MILLSIM_K(15)
+  with_law(scene_.normal_law, [&](auto law) {
+    using L = decltype(law);
+    switch (idx) {
+#define MILLSIM_K(I) case I: run_steps<FlagsOf<I, L>>(n); break;
+      MILLSIM_K(0) MILLSIM_K(1) MILLSIM_K(2) MILLSIM_K(3) MILLSIM_K(4) MILLSIM_K(5) MILLSIM_K(6)
+      MILLSIM_K(7) MILLSIM_K(8) MILLSIM_K(9) MILLSIM_K(10) MILLSIM_K(11) MILLSIM_K(12)
+      MILLSIM_K(13) MILLSIM_K(14) MILLSIM_K(15)
 #undef MILLSIM_K
-    default: break;
-  }
+      default: break;
+    }
+  });
 }
 
 }  // namespace millsim::dem

@@ -19,6 +19,7 @@
 #include "dem/aligned.hpp"
 #include "dem/barrier.hpp"
 #include "dem/contact.hpp"
+#include "dem/contact_laws.hpp"
 #include "dem/scene.hpp"
 #include "dem/spectrum.hpp"
 #include "dem/state.hpp"

@@ -220,7 +220,9 @@ struct Outcome : Compared {
   std::vector<int> last_split;
 };
 
-template <bool Clip>
+// Law: the normal law of the engine and of the reference (the reference's constants are
+// written here from science.md, not taken from the law's params()).
+template <bool Clip, class Law = ViscousHertz>
 Outcome run_cluster(int threads, int steps, Balance balance, const std::vector<double>& shares) {
   const Interaction in{0.7, 0.5, 0.02};
   // Feed beads of 1 mm and media of 2.5 mm radius (ratio 2.5: the list's large-particle rows).
@@ -228,6 +230,7 @@ Outcome run_cluster(int threads, int steps, Balance balance, const std::vector<d
   s.balance = balance;
   s.effects.gravity = false;
   s.attraction = Clip ? Attraction::Clip : Attraction::Allow;
+  s.normal_law = law_index(Law::name);
   s.dt = 2e-6;
   Simulation sim(s, threads);
   if (!shares.empty()) sim.set_fixed_shares(shares);
@@ -256,8 +259,10 @@ Outcome run_cluster(int threads, int steps, Balance balance, const std::vector<d
       const Material& mb = s.materials[s.species[b].material];
       pp[a * 2 + b] = ref_params(ma, mb, ra, rb, 4.0 / 3.0 * std::numbers::pi * ra * ra * ra * ma.density,
                                  4.0 / 3.0 * std::numbers::pi * rb * rb * rb * mb.density, in);
+      // science.md §4b: Hertz loading (the same kn), delta_p = (1 - e^2) delta_max.
+      if constexpr (Law::memory) pp[a * 2 + b].cn = 1.0 - in.restitution * in.restitution;
     }
-  using F = Flags<true, true, true, Clip>;
+  using F = Flags<true, true, true, Clip, Law>;
   RefHist hist;
   EnergyAcc acc;
   Outcome out;
@@ -283,9 +288,9 @@ Outcome run_cluster(int threads, int steps, Balance balance, const std::vector<d
   return out;
 }
 
-template <bool Clip>
+template <bool Clip, class Law = ViscousHertz>
 void check(int threads, Balance balance = Balance::Work, const std::vector<double>& shares = {}) {
-  const Outcome o = run_cluster<Clip>(threads, 1500, balance, shares);
+  const Outcome o = run_cluster<Clip, Law>(threads, 1500, balance, shares);
   SCOPED_TRACE(::testing::Message() << "threads " << threads << ", clip " << Clip << ", measured balance "
                                     << (balance == Balance::Measured) << ", fixed shares " << shares.size());
   // The cluster must exercise the kernel: contacts starting, ending and sliding.
@@ -313,6 +318,14 @@ void check(int threads, Balance balance = Balance::Work, const std::vector<doubl
 TEST(Kernel, PairLoopEqualsBruteForceScalarKernel) {
   check<false>(1);
   check<false>(2);
+}
+
+// The hysteretic law (science.md §4b) through the batched pair loop equals the scalar
+// eval_contact with the same law: delta_max carried across steps, rebuilds and thread
+// partitions.
+TEST(Kernel, PairLoopEqualsBruteForceHysteretic) {
+  check<false, HysteresisHertz>(1);
+  check<false, HysteresisHertz>(2);
 }
 
 TEST(Kernel, PairLoopEqualsBruteForceScalarKernelClipped) {
@@ -353,9 +366,11 @@ struct WallOutcome : Compared {
   std::size_t wall_contacts = 0, wall_sliding = 0, wall_touching_max = 0, pair_contacts = 0;
 };
 
+template <class Law = ViscousHertz>
 WallOutcome run_drum(int threads, int steps) {
   const Interaction in{0.7, 0.5, 0.02};
   Scene s = two_species_scene({"glass", 1e7, 0.3, 2500}, {"steel", 3e7, 0.28, 7800}, in, 0.001, 0.002);
+  s.normal_law = law_index(Law::name);
   s.effects.gravity = true;
   s.mill.enabled = true;
   s.mill.radius = 0.012;
@@ -390,13 +405,15 @@ WallOutcome run_drum(int threads, int steps) {
     const Material& ma = s.materials[s.species[a].material];
     const double mass_a = 4.0 / 3.0 * std::numbers::pi * ra * ra * ra * ma.density;
     wp[a] = ref_wall_params(ma, s.materials[1], ra, mass_a, in);
+    if constexpr (Law::memory) wp[a].cn = 1.0 - in.restitution * in.restitution;  // science.md §4b
     for (int b = 0; b < 2; ++b) {
       const double rb = s.species[b].radius;
       const Material& mb = s.materials[s.species[b].material];
       pp[a * 2 + b] = ref_params(ma, mb, ra, rb, mass_a, 4.0 / 3.0 * std::numbers::pi * rb * rb * rb * mb.density, in);
+      if constexpr (Law::memory) pp[a * 2 + b].cn = 1.0 - in.restitution * in.restitution;
     }
   }
-  using F = Flags<true, true, true, false>;
+  using F = Flags<true, true, true, false, Law>;
   RefHist hist, whist;  // pairs; (id, wall)
   EnergyAcc acc;
   double w_wall = 0, torque = 0;
@@ -470,7 +487,7 @@ WallOutcome run_drum(int threads, int steps) {
 
 TEST(Kernel, MillWallsEqualBruteForce) {
   for (const int threads : {1, 2}) {
-    const WallOutcome o = run_drum(threads, 3000);
+    const WallOutcome o = run_drum<>(threads, 3000);
     SCOPED_TRACE(::testing::Message() << "threads " << threads);
     std::printf("threads %d: wall contacts %zu (sliding steps %zu, at most %zu touching at once), pair contacts %zu; "
                 "|dx| %.2e m, |dv| %.2e (of %.2e), |dw| %.2e (of %.2e); wall work %.4e J, torque integral %.4e N m s\n",
@@ -486,4 +503,13 @@ TEST(Kernel, MillWallsEqualBruteForce) {
     EXPECT_NE(o.ref.w_wall, 0.0);
     EXPECT_GT(o.ref.d_sliding, 0);
   }
+}
+
+// The hysteretic law at the batched mill walls and pairs equals the scalar reference.
+TEST(Kernel, MillWallsEqualBruteForceHysteretic) {
+  const WallOutcome o = run_drum<HysteresisHertz>(2, 3000);
+  EXPECT_GT(o.wall_contacts, 60u);
+  expect_agreement(o);
+  EXPECT_LT(rel(o.eng.w_wall, o.ref.w_wall), 1e-9) << o.eng.w_wall << " vs " << o.ref.w_wall;
+  EXPECT_LT(rel(o.torque_eng, o.torque_ref), 1e-9) << o.torque_eng << " vs " << o.torque_ref;
 }
