@@ -102,6 +102,12 @@ dem::Scene read_dem_scene(const io::Case& c) {
     s.char_velocity = c.get_double("dem.contact.characteristic_velocity", 1.0, Range::open_closed(0, 1000));
     if (c.has("dem.contact.characteristic_velocity") && s.normal_law != dem::law_index("linear"))
       c.fail("dem.contact.characteristic_velocity", "only the linear law has a characteristic velocity");
+    const bool tn = s.normal_law == dem::law_index("thornton_ning");
+    if (tn && !c.has("dem.contact.yield_pressure"))
+      c.fail("dem.contact.yield_pressure", "the thornton_ning law needs the contact pressure of the yield (Pa, > 0)");
+    if (!tn && c.has("dem.contact.yield_pressure"))
+      c.fail("dem.contact.yield_pressure", "only the thornton_ning law has a yield pressure");
+    s.yield_pressure = c.get_double("dem.contact.yield_pressure", 0.0, Range::open_closed(0, 1e12));
   }
   s.feed_feed_charge = c.get_choice("dem.feed_feed_charge", "whole", {"whole", "compliance"});
   if (c.has("dem.dt") && c.has("dem.dt_rayleigh_fraction"))

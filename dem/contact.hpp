@@ -47,7 +47,7 @@ template <class F>
     }
   }
   const NormalStep ns = Law::template step<F::clip>(
-      NormalIn{p.kn, p.cn, delta, sd, qd, vn, h.fnd_prev, h.un, static_cast<double>(h.dmax), dt});
+      NormalIn{p.kn, p.cn, p.c3, p.c4, delta, sd, qd, vn, h.fnd_prev, h.un, static_cast<double>(h.dmax), dt});
   h.un = ns.un;
   acc.d_normal += ns.wd;
   h.fnd_prev = ns.fw;

@@ -6,11 +6,11 @@
 // batched pair and wall loops (pair_batch.hpp: contact_step, its struct-of-arrays lanes) both
 // call the same functions, so the arithmetic of a law is written once. A law has:
 //
-//   static constexpr NormalLaw id;          its entry in the list (contact_laws.hpp)
 //   static constexpr const char* name;      its case-file name (dem.contact.normal)
 //   static constexpr bool memory;           true: it reads the previous step's recoverable
 //                                           energy (ContactHist::un) and the largest overlap
 //                                           (ContactHist::dmax); false: neither is gathered
+//   static constexpr bool extra;            true: it reads two more pair constants c3, c4
 //   static void params(PairParams&, const PairModuli&);
 //                                           kn, cn of a pair from its moduli and e
 //   template <bool Clip> static NormalStep step(const NormalIn&);   one step of a touching contact
@@ -29,13 +29,11 @@
 
 namespace millsim::dem {
 
-// The normal laws, in list order (contact_laws.hpp holds the list and the names).
-enum class NormalLaw : std::int8_t { Viscous = 0, Hysteretic = 1, Linear = 2 };
 
 // What a law's step reads: the pair constants, the overlap and its roots, the normal
 // relative velocity, and the previous step's records.
 struct NormalIn {
-  double kn, cn;         // pair constants (their meaning is the law's: PairParams)
+  double kn, cn, c3, c4; // pair constants (their meaning is the law's: PairParams)
   double delta, sd, qd;  // overlap > 0 (m), delta^(1/2), delta^(1/4)
   double vn;             // normal relative velocity (< 0: approaching), m/s
   double fw_prev;        // the booked force of the previous step (0 on the first step), N
@@ -49,6 +47,7 @@ struct PairModuli {
   double estar, gstar, rstar, mstar;  // E*, G*, R* (a wall: R of the particle), m*
   double restitution;                 // e of the material pair
   double char_velocity;               // linear law: the impact speed its stiffness is set for
+  double yield_pressure;              // thornton_ning: the contact pressure of the yield, Pa
 };
 
 // What it returns.

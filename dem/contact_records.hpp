@@ -32,6 +32,7 @@ struct PairParams {
   //   F_n^d = -cn delta^(1/4) v_n.
   double kn = 0;
   double cn = 0;
+  double c3 = 0, c4 = 0;  // more constants of the laws that need them (Law::extra)
   double kt = 0;    // 8 G* sqrt(R*)                        S_t = kt delta^(1/2)         (Eq. 12)
   double ct = 0;    // -2 sqrt(5/6) beta sqrt(8 G* sqrt(R*) m*)                          (Eq. 12)
   double mu_s = 0;  // sliding friction

@@ -20,8 +20,8 @@
 namespace millsim::dem {
 
 struct HysteresisHertz {
-  static constexpr NormalLaw id = NormalLaw::Hysteretic;
   static constexpr const char* name = "hysteretic";
+  static constexpr bool extra = false;
   static constexpr bool memory = true;
 
   template <class P>

@@ -17,8 +17,8 @@
 namespace millsim::dem {
 
 struct LinearDashpot {
-  static constexpr NormalLaw id = NormalLaw::Linear;
   static constexpr const char* name = "linear";
+  static constexpr bool extra = false;
   static constexpr bool memory = false;
 
   template <class P>

@@ -14,8 +14,8 @@
 namespace millsim::dem {
 
 struct ViscousHertz {
-  static constexpr NormalLaw id = NormalLaw::Viscous;
   static constexpr const char* name = "viscous";
+  static constexpr bool extra = false;
   static constexpr bool memory = false;
 
   template <class P>

@@ -1,5 +1,7 @@
 #include "dem/scene.hpp"
 
+#include "dem/contact_laws.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -120,6 +122,11 @@ void validate(const Scene& s) {
     if (!(in.sliding_friction >= 0)) throw SceneError("interactions.sliding_friction", "must be >= 0");
     if (!(in.rolling_friction >= 0)) throw SceneError("interactions.rolling_friction", "must be >= 0");
   }
+  if (s.normal_law < 0 || s.normal_law >= Laws::size) throw SceneError("contact.normal", "unknown normal law");
+  if (s.normal_law == law_index("thornton_ning") && !(s.yield_pressure > 0 && std::isfinite(s.yield_pressure)))
+    throw SceneError("contact.yield_pressure", "the thornton_ning law needs a yield pressure > 0 (Pa)");
+  if (s.normal_law == law_index("linear") && !(s.char_velocity > 0 && std::isfinite(s.char_velocity)))
+    throw SceneError("contact.characteristic_velocity", "must be > 0 (m/s)");
   if (s.species.empty()) throw SceneError("species", "no species defined");
   for (std::size_t i = 0; i < s.species.size(); ++i) {
     const auto& sp = s.species[i];

@@ -116,6 +116,7 @@ struct Scene {
   Attraction attraction = Attraction::Allow;
   int normal_law = 0;                 // index into Laws (contact_laws.hpp): 0 viscous
   double char_velocity = 1.0;         // m/s, the linear law's stiffness is Hertz's at this speed
+  double yield_pressure = 0.0;        // Pa, thornton_ning: contact pressure of the yield (> 0)
   std::string feed_feed_charge = "whole";  // "whole" | "compliance" (science.md §3)
   double dt = 0.0;                    // s; 0: dt_rayleigh_fraction * T_R
   double dt_rayleigh_fraction = 0.2;  // used when dt == 0

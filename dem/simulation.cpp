@@ -48,6 +48,7 @@ PairParams make_params(const Material& ma, const Material& mb, double ra, double
   mod.mstar = b_wall ? massa : 1.0 / (1.0 / massa + 1.0 / massb);
   mod.restitution = in.restitution;
   mod.char_velocity = scene.char_velocity;
+  mod.yield_pressure = scene.yield_pressure;
   with_law(scene.normal_law, [&](auto law) { decltype(law)::params(p, mod); });
   const double le = std::log(in.restitution);
   const double beta = le / std::sqrt(le * le + kPi * kPi);
@@ -102,6 +103,7 @@ struct alignas(64) Soa {
   double cx[kBatch], cy[kBatch], cz[kBatch];        // n x ft
   double fn[kBatch], un[kBatch], wdn[kBatch], wdt[kBatch], wsl[kBatch], delta[kBatch], vn[kBatch];
   double unp[kBatch], dmx[kBatch];                  // laws with memory: un of the previous step, delta_max
+  double c3[kBatch], c4[kBatch];                    // laws with extra constants
 };
 
 // The contact step of eval_contact (contact.hpp) for the m contacts of a batch: the same law
@@ -147,8 +149,10 @@ template <class Law, bool Tangential, bool Clip, bool Geometry = true>
     const double vn = vx * nx + vy * ny + vz * nz;
     const double unp = Law::memory ? S.unp[u] : 0.0;
     const double dmx = Law::memory ? S.dmx[u] : 0.0;
-    const NormalStep ns =
-        Law::template step<Clip>(NormalIn{S.kn[u], S.cn[u], S.delta[u], S.r2[u], S.sr[u], vn, S.fnd[u], unp, dmx, dt});
+    const double c3 = Law::extra ? S.c3[u] : 0.0;
+    const double c4 = Law::extra ? S.c4[u] : 0.0;
+    const NormalStep ns = Law::template step<Clip>(
+        NormalIn{S.kn[u], S.cn[u], c3, c4, S.delta[u], S.r2[u], S.sr[u], vn, S.fnd[u], unp, dmx, dt});
     S.un[u] = ns.un;
     S.wdn[u] = ns.wd;
     S.fnd[u] = ns.fw;
@@ -208,6 +212,7 @@ template <class Law> struct LawTag {};
 MILLSIM_LAW_STEPS(ViscousHertz)
 MILLSIM_LAW_STEPS(HysteresisHertz)
 MILLSIM_LAW_STEPS(LinearDashpot)
+MILLSIM_LAW_STEPS(ThorntonNing)
 #undef MILLSIM_LAW_STEPS
 // The batch's step for kernel F (pair or wall).
 template <class F, bool Geometry>
@@ -2117,6 +2122,7 @@ void Simulation::pair_forces(int tid, double t) {
       S.wsx[m] = ws.x; S.wsy[m] = ws.y; S.wsz[m] = ws.z;
       pm[m] = &p;
       S.kn[m] = p.kn; S.cn[m] = p.cn;
+      if constexpr (F::law::extra) { S.c3[m] = p.c3; S.c4[m] = p.c4; }
       const std::int32_t q = lhx[k];
       const bool fresh = q < 0 || lh[q].touching == 0;
       first[m] = fresh;
@@ -2511,6 +2517,7 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
       S.dvx[m] = vrel.x; S.dvy[m] = vrel.y; S.dvz[m] = vrel.z;
       S.delta[m] = delta;
       S.kn[m] = p->kn; S.cn[m] = p->cn;
+      if constexpr (F::law::extra) { S.c3[m] = p->c3; S.c4[m] = p->c4; }
       S.fnd[m] = fresh ? 0.0 : h.fnd_prev;
       if constexpr (F::law::memory) { S.unp[m] = fresh ? 0.0 : h.un; S.dmx[m] = fresh ? 0.0 : h.dmax; }
       if constexpr (F::tangential) {

@@ -27,10 +27,11 @@ struct Impact {
 
 // A free head-on impact at speed v of two beads (or a bead onto a plane), no gravity, no
 // friction, dt a 2000th of the Hertz duration.
-Impact head_on(const char* law, double e, double v, bool wall, double vchar = 1.0) {
+Impact head_on(const char* law, double e, double v, bool wall, double vchar = 1.0, double p_y = 0.0) {
   Scene s = one_material_scene(kG, kNu, kRho, kR, e);
   s.normal_law = law_index(law);
   s.char_velocity = vchar;
+  s.yield_pressure = p_y;
   s.effects.gravity = false;
   const double m = sphere_mass(kR, kRho);
   Impact out;
@@ -63,10 +64,11 @@ Impact head_on(const char* law, double e, double v, bool wall, double vchar = 1.
 }  // namespace
 
 TEST(Laws, ListNamesAndIndices) {
-  EXPECT_EQ(Laws::size, 3);
+  EXPECT_EQ(Laws::size, 4);
   EXPECT_EQ(law_index("viscous"), 0);
   EXPECT_EQ(law_index("hysteretic"), 1);
   EXPECT_EQ(law_index("linear"), 2);
+  EXPECT_EQ(law_index("thornton_ning"), 3);
   EXPECT_EQ(law_index("Hysteretic"), -1);
 }
 
@@ -179,4 +181,35 @@ TEST(Laws, HysteresisLedgerClosesInTheQuickDrum) {
   EXPECT_GT(l.d_normal, 0.0);
   EXPECT_LT(l.relative_residual(), 0.001)
       << "w_wall " << l.w_wall << " dissipated " << l.dissipated() << " dE " << l.delta_mechanical();
+}
+
+// Thornton & Ning (1998), their closed form of the rebound of an elastic-perfectly-plastic
+// sphere above the yield speed v_y (no damping: the pair's e = 1):
+//   e = sqrt(6 sqrt(3) / 5) sqrt(1 - (v_y/v)^2 / 6) [ (v_y/v) / (v_y/v + 2 sqrt(6/5 - (v_y/v)^2 / 5)) ]^(1/4)
+// v_y from the elastic energy at the yield overlap, 1/2 m* v_y^2 = 8/15 E* sqrt(R*) delta_y^(5/2)
+// (= 1.56 sqrt(p_y^5 / (E*^4 rho)) for a sphere on a wall). Below the yield the impact is
+// elastic, and with the pair's e < 1 it rebounds with e (the viscous damping). Within 0.5 %.
+TEST(Laws, ThorntonNingReboundAgainstClosedForm) {
+  const double p_y = 4e6;  // Pa: delta_y = 0.19 R* with the Kotake cases' E*
+  for (bool wall : {true, false}) {
+    const Impact probe = head_on("thornton_ning", 1.0, 0.1, wall, 1.0, p_y);
+    const double a = std::numbers::pi * p_y / (2.0 * probe.estar);
+    const double dy = probe.rstar * a * a;
+    const double vy = std::sqrt(16.0 / 15.0 * probe.estar * std::sqrt(probe.rstar) * std::pow(dy, 2.5) / probe.mstar);
+    if (wall) EXPECT_NEAR(vy, 1.56 * std::sqrt(std::pow(p_y, 5) / (std::pow(probe.estar, 4) * kRho)), 0.002 * vy);
+    for (double ratio : {1.5, 3.0, 10.0}) {  // (at 30 v_y the pair overlaps by more than a radius)
+      const double v = ratio * vy, q = 1.0 / ratio;
+      const double e_tn = std::sqrt(6.0 * std::sqrt(3.0) / 5.0) * std::sqrt(1.0 - q * q / 6.0) *
+                          std::pow(q / (q + 2.0 * std::sqrt(6.0 / 5.0 - q * q / 5.0)), 0.25);
+      const Impact h = head_on("thornton_ning", 1.0, v, wall, 1.0, p_y);
+      SCOPED_TRACE(testing::Message() << "wall " << wall << " v/v_y " << ratio);
+      EXPECT_NEAR(h.e_meas, e_tn, 0.005 * e_tn);
+      const double ed = (1 - e_tn * e_tn) * 0.5 * h.mstar * v * v;
+      EXPECT_NEAR(h.ed, ed, 0.01 * ed);
+    }
+    for (double e : {1.0, 0.75}) {
+      const Impact h = head_on("thornton_ning", e, 0.5 * vy, wall, 1.0, p_y);
+      EXPECT_NEAR(h.e_meas, e, 0.005 * e) << "below the yield, wall " << wall;
+    }
+  }
 }
