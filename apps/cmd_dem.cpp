@@ -51,7 +51,7 @@ int cmd_dem(int argc, char** argv) {
 
   dem::RunHooks hooks;
   const bool progress = cli::progress_enabled(opt);
-  if (progress) hooks.progress = [](const std::string& s) { std::fprintf(stderr, "millsim dem: %s\n", s.c_str()); };
+  if (progress) hooks.message = [](const std::string& s) { std::fprintf(stderr, "millsim dem: %s\n", s.c_str()); };
   std::filesystem::path vtk_dir;
   int snap = 0;
   if (scene.effects.snapshots) {

@@ -48,7 +48,7 @@ int cmd_k(int argc, char** argv) {
 
   dem::RunHooks hooks;
   if (cli::progress_enabled(opt))
-    hooks.progress = [](const std::string& s) { std::fprintf(stderr, "millsim k: dem: %s\n", s.c_str()); };
+    hooks.message = [](const std::string& s) { std::fprintf(stderr, "millsim k: dem: %s\n", s.c_str()); };
   dem::RunResult r;
   if (const int rc = app::run_mill_checkpointed(c, scene, hooks, opt.threads, out, resume, cks, "k", r); rc != 0)
     return rc;

@@ -115,7 +115,7 @@ int cmd_run(int argc, char** argv) {
   auto dem_hooks = [&](const std::string& phase) {
     dem::RunHooks hooks;
     if (progress)
-      hooks.progress = [phase](const std::string& m) { std::fprintf(stderr, "millsim run: %s: dem: %s\n", phase.c_str(), m.c_str()); };
+      hooks.message = [phase](const std::string& m) { std::fprintf(stderr, "millsim run: %s: dem: %s\n", phase.c_str(), m.c_str()); };
     hooks.guards = true;
     hooks.limits = cks.limits;
     return hooks;

@@ -17,6 +17,16 @@ std::int64_t steps_for(double time, double dt) {
 }
 }  // namespace
 
+const char* run_phase_name(RunPhase p) {
+  switch (p) {
+    case RunPhase::Insert: return "insert";
+    case RunPhase::Settle: return "settle";
+    case RunPhase::Spinup: return "spin-up";
+    case RunPhase::Sample: return "sample";
+  }
+  return "?";
+}
+
 double Ledger::relative_residual() const {
   const double scale = std::max({std::fabs(w_wall), dissipated(), 1e-300});
   return std::fabs(residual()) / scale;
@@ -45,20 +55,38 @@ RunResult run_mill(const Scene& scene, const RunHooks& hooks, int threads, const
   res.threads = sim.threads();
   res.dt = sim.dt();
   const auto& pr = scene.procedure;
-  auto say = [&](const std::string& s) { if (hooks.progress) hooks.progress(s); };
+  auto say = [&](const std::string& s) { if (hooks.message) hooks.message(s); };
 
   MillProgress P;
   double tw = now();
+  // Progress between chunks (read only; nothing of it enters P or the simulation).
+  // wall: the phase's wall-clock time accounted in P, plus the time since the last tick.
+  auto report = [&](RunPhase ph, double t_done, double t_total, bool up_to, bool done, double wall) {
+    if (!hooks.progress) return;
+    RunProgress g;
+    g.phase = ph;
+    g.phase_done = done;
+    g.up_to = up_to;
+    g.t_done = t_done;
+    g.t_total = t_total;
+    g.t_sim = sim.time();
+    g.steps = sim.steps_done() - P.s0;
+    g.particles = static_cast<std::int64_t>(sim.size());
+    g.wall = wall + (now() - tw);
+    hooks.progress(g);
+  };
   if (resume != nullptr) {
     P = resume->progress;
     sim.import_state(resume->sim, P.phase == MillPhase::Sample ? &P.spectrum : nullptr);
     say("resumed at t = " + std::to_string(sim.time()) + " s (step " + std::to_string(sim.steps_done()) + ")");
   } else {
+    report(RunPhase::Insert, 0, 0, false, false, 0);
     sim.insert_in_mill(scene.seed);
     P.n_particles = static_cast<std::int64_t>(sim.size());
     P.wall_insert = now() - tw;
     tw = now();
     P.s0 = sim.steps_done();
+    report(RunPhase::Insert, 0, 0, false, true, P.wall_insert);
   }
   // Wall-clock time of the current phase so far.
   auto tick = [&]() {
@@ -88,15 +116,21 @@ RunResult run_mill(const Scene& scene, const RunHooks& hooks, int threads, const
   // Settle at rest (no rotation).
   const std::int64_t chunk = steps_for(0.01, sim.dt());
   if (P.phase == MillPhase::Settle) {
+    auto report_settle = [&](bool done) {
+      report(RunPhase::Settle, sim.time(), pr.settle_max_time, true, done, P.wall_settle);
+    };
+    report_settle(false);
     while (sim.time() < pr.settle_max_time) {
       sim.step(chunk);
       if (sim.time() >= 0.05 && sim.mean_speed() < pr.settle_speed) { P.settled = true; break; }
       boundary();
+      report_settle(false);
     }
     P.t_settled = sim.time();
     P.steps_settle = sim.steps_done() - P.s0;
     tick();
-    say("settled at t = " + std::to_string(sim.time()) + " s");
+    report_settle(true);
+    say((P.settled ? "settled at t = " : "not settled by t = ") + std::to_string(sim.time()) + " s");
     P.phase = MillPhase::Spinup;
     P.s0 = sim.steps_done();
     P.trot = sim.time();
@@ -111,6 +145,10 @@ RunResult run_mill(const Scene& scene, const RunHooks& hooks, int threads, const
   if (P.phase == MillPhase::Spinup) {
     const std::int64_t wsteps = steps_for(pr.steady_window, sim.dt());
     const std::int64_t every = std::max<std::int64_t>(1, wsteps / 50);
+    auto report_spinup = [&](bool done) {
+      report(RunPhase::Spinup, sim.time() - P.trot, pr.spinup_max_time, true, done, P.wall_spinup);
+    };
+    report_spinup(false);
     // A window started before a checkpoint is finished after it (the time test is made at
     // the start of a window only).
     while (P.win_k > 0 || sim.time() - P.trot < pr.spinup_max_time) {
@@ -120,7 +158,10 @@ RunResult run_mill(const Scene& scene, const RunHooks& hooks, int threads, const
         P.win_sum += sim.mean_speed();
         ++P.win_n;
         P.win_k += n;
-        if (P.win_k < wsteps) boundary();
+        if (P.win_k < wsteps) {
+          boundary();
+          report_spinup(false);
+        }
       }
       const double m = P.win_sum / static_cast<double>(P.win_n);
       P.win_sum = 0;
@@ -135,11 +176,13 @@ RunResult run_mill(const Scene& scene, const RunHooks& hooks, int threads, const
       }
       P.prev = m;
       boundary();
+      report_spinup(false);
     }
     P.t_steady = sim.time();
     P.steps_spinup = sim.steps_done() - P.s0;
     tick();
-    say("steady at t = " + std::to_string(sim.time()) + " s, mean speed " + std::to_string(P.steady_speed) + " m/s");
+    report_spinup(true);
+    say((P.steady ? "steady at t = " : "not steady by t = ") + std::to_string(sim.time()) + " s, mean speed " + std::to_string(P.steady_speed) + " m/s");
     P.phase = MillPhase::Sample;
     P.s0 = sim.steps_done();
     sim.init_spectrum(P.spectrum, pr.windows);
@@ -167,17 +210,23 @@ RunResult run_mill(const Scene& scene, const RunHooks& hooks, int threads, const
   const std::int64_t total = pr.sample_time > 0 ? steps_for(pr.sample_time, sim.dt()) : 0;
   const std::int64_t snap_steps = snaps ? steps_for(pr.snapshot_interval, sim.dt()) : total;
   const std::int64_t pchunk = std::max<std::int64_t>(1, std::min(snap_steps, steps_for(0.1, sim.dt())));
+  auto report_sample = [&](bool done) {
+    report(RunPhase::Sample, sim.time() - P.ts, pr.sample_time, false, done, P.wall_sample);
+  };
   if (P.next_snap < 0) {  // start of sampling (not a resumed one)
     if (snaps) hooks.snapshot(sim, "sample");
     P.next_snap = snap_steps;
   }
+  report_sample(false);
   while (P.done < total) {
     const std::int64_t n = std::min(pchunk, total - P.done);
     sim.step(n);
     P.done += n;
     if (snaps && P.done >= P.next_snap) { hooks.snapshot(sim, "sample"); P.next_snap += snap_steps; }
-    if (hooks.progress && P.done % steps_for(1.0, sim.dt()) < n) say("sampled " + std::to_string(sim.time() - P.ts) + " s");
-    if (P.done < total) boundary();
+    if (P.done < total) {
+      boundary();
+      report_sample(false);
+    }
   }
   sim.flush_open_contacts();
   sim.end_sampling();
@@ -186,6 +235,7 @@ RunResult run_mill(const Scene& scene, const RunHooks& hooks, int threads, const
   res.ledger = ledger_between(ea, ma, sim.energy(), sim.mechanical_energy());
   res.steps_sample = sim.steps_done() - P.s0;
   tick();
+  report_sample(true);
   const double tsamp = sim.time() - P.ts;
   if (tsamp > 0) {
     res.power = res.ledger.w_wall / tsamp;

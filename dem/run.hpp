@@ -53,12 +53,37 @@ struct RunResult {
   double max_excursion = 0;          // m, 0: no particle centre ever left the vessel
 };
 
+// Where a mill run is, for a progress display (RunHooks::progress): passed between step
+// chunks. Read only: the run does not depend on whether or how it is reported.
+enum class RunPhase : int { Insert = 0, Settle = 1, Spinup = 2, Sample = 3 };
+const char* run_phase_name(RunPhase p);  // "insert", "settle", "spin-up", "sample"
+struct RunProgress {
+  RunPhase phase = RunPhase::Insert;
+  bool phase_done = false;   // the phase's last call: it has just ended
+  bool up_to = false;        // t_total is the phase's maximum: settle and spin-up end early,
+                             // once settled / steady (a spin-up window begun before the
+                             // maximum is finished, so t_done may pass it by < one window)
+  double t_done = 0;         // s simulated in the phase (settle: since t = 0)
+  double t_total = 0;        // s: the phase's length (sample), its maximum (up_to), 0 (insert)
+  double t_sim = 0;          // s, the simulation's clock
+  std::int64_t steps = 0;    // steps done in the phase
+  std::int64_t particles = 0;
+  double wall = 0;           // wall-clock s spent in the phase so far (resumed: before it too)
+  // Over the phase so far; 0 while unknown.
+  double particle_steps_per_s() const {
+    return wall > 0 ? static_cast<double>(steps) * static_cast<double>(particles) / wall : 0;
+  }
+};
+
 struct RunHooks {
   // Called at the start of sampling and then every procedure.snapshot_interval (effect
   // snapshots), with the phase name.
   std::function<void(const Simulation&, const std::string&)> snapshot;
-  // Progress lines (phase, simulated time) for a terminal.
-  std::function<void(const std::string&)> progress;
+  // Progress: at the start of each phase, after every step chunk, and at its end
+  // (phase_done). Cheap when unset (no call, no clock read, no allocation).
+  std::function<void(const RunProgress&)> progress;
+  // The rare events as text: "settled at t = ...", "steady at t = ...", "resumed at ...".
+  std::function<void(const std::string&)> message;
   // Checkpoints and stops (issue 6; dem/state.hpp), all polled between step chunks:
   // should_checkpoint() true -> checkpoint(state) gets the full state at that chunk boundary;
   // stop_requested() true -> a final checkpoint(state), then RunStopped is thrown.

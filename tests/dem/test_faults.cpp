@@ -465,8 +465,8 @@ TEST(Restart, RunMillResumedFromEachPhaseEqualsUninterrupted) {
   int calls = 0;
   bool sampling = false, taken = false;
   // Chunk boundaries polled: settle (10 ms chunks; at most 15), spin-up (1 ms chunks), and
-  // the first boundary of the sampling (progress says "steady at" when it starts).
-  hooks.progress = [&](const std::string& s) { if (s.rfind("steady", 0) == 0) sampling = true; };
+  // the first boundary of the sampling (progress reports the phase when it starts).
+  hooks.progress = [&](const RunProgress& p) { if (p.phase == RunPhase::Sample) sampling = true; };
   hooks.should_checkpoint = [&]() {
     ++calls;
     if (sampling && !taken) { taken = true; return true; }
@@ -496,6 +496,66 @@ TEST(Restart, RunMillResumedFromEachPhaseEqualsUninterrupted) {
     EXPECT_EQ(full.window_speed, r.window_speed);
     EXPECT_EQ(full.n_events, r.n_events);
   }
+}
+
+// The progress hook (issue 28): the phases in order, each ending once with phase_done, the
+// simulated time within the phase's total (spin-up may finish its last window past the
+// maximum), and the result the same bits as a run without it.
+TEST(RunProgressHook, PhasesInOrderAndTheResultUnchanged) {
+  const Scene sc = short_drum();
+  const RunResult plain = run_mill(sc, {}, 1);
+  RunHooks hooks;
+  std::vector<RunProgress> seen;
+  std::vector<std::string> messages;
+  hooks.progress = [&](const RunProgress& p) { seen.push_back(p); };
+  hooks.message = [&](const std::string& m) { messages.push_back(m); };
+  const RunResult r = run_mill(sc, hooks, 1);
+  expect_same_spectrum(plain.spectrum, r.spectrum);
+  EXPECT_EQ(plain.t_end, r.t_end);
+  EXPECT_EQ(plain.ledger.w_wall, r.ledger.w_wall);
+  EXPECT_EQ(plain.window_speed, r.window_speed);
+  EXPECT_EQ(plain.n_events, r.n_events);
+  ASSERT_FALSE(seen.empty());
+  const auto& pr = sc.procedure;
+  int phase = 0, ends = 0;
+  double last_t = -1, last_wall = -1;
+  for (const auto& p : seen) {
+    const int ph = static_cast<int>(p.phase);
+    ASSERT_GE(ph, phase) << "phases in order";
+    if (ph != phase) {
+      EXPECT_TRUE(seen[&p - seen.data() - 1].phase_done) << "a phase ends before the next begins";
+      phase = ph;
+      last_t = last_wall = -1;
+    }
+    EXPECT_GE(p.t_done, last_t);
+    EXPECT_GE(p.wall, last_wall);
+    last_t = p.t_done;
+    last_wall = p.wall;
+    ends += p.phase_done;
+    EXPECT_EQ(p.particles, &p == &seen[0] ? 0 : r.n_particles);  // the first: before the insertion
+    switch (p.phase) {
+      case RunPhase::Insert: EXPECT_EQ(p.steps, 0); break;
+      case RunPhase::Settle: EXPECT_TRUE(p.up_to); EXPECT_EQ(p.t_total, pr.settle_max_time); break;
+      case RunPhase::Spinup:
+        EXPECT_TRUE(p.up_to);
+        EXPECT_EQ(p.t_total, pr.spinup_max_time);
+        EXPECT_LE(p.t_done, pr.spinup_max_time + pr.steady_window + r.dt);
+        break;
+      case RunPhase::Sample:
+        EXPECT_FALSE(p.up_to);
+        EXPECT_EQ(p.t_total, pr.sample_time);
+        EXPECT_LE(p.t_done, pr.sample_time + r.dt);  // a whole number of steps
+        break;
+    }
+  }
+  EXPECT_EQ(ends, 4);
+  EXPECT_EQ(seen.back().phase, RunPhase::Sample);
+  EXPECT_TRUE(seen.back().phase_done);
+  EXPECT_NEAR(seen.back().t_done, pr.sample_time, r.dt);
+  EXPECT_EQ(seen.back().steps, r.steps_sample);
+  ASSERT_EQ(messages.size(), 2u);
+  EXPECT_EQ(messages[0].rfind(r.settled ? "settled at" : "not settled by", 0), 0u) << messages[0];
+  EXPECT_EQ(messages[1].rfind(r.steady ? "steady at" : "not steady by", 0), 0u) << messages[1];
 }
 
 // A stop request: the final checkpoint is handed over, then RunStopped; resuming from it
