@@ -9,6 +9,7 @@
 
 #include "apps/dem_case.hpp"
 #include "apps/io/h5.hpp"
+#include "apps/progress.hpp"
 
 namespace millsim::app {
 
@@ -426,6 +427,7 @@ int run_mill_checkpointed(const io::Case& c, const dem::Scene& scene, dem::RunHo
   } catch (const dem::SceneError& e) {
     rethrow_scene_error(c, e);
   } catch (const dem::RunStopped& e) {
+    end_progress_line();
     const int sig = g_signal;
     std::fprintf(stderr,
                  "millsim %s: stopped by %s at t = %.6g s (step %lld); state saved to %s; no output written.\n"
@@ -434,6 +436,7 @@ int run_mill_checkpointed(const io::Case& c, const dem::Scene& scene, dem::RunHo
                  ck_path.c_str(), cmd.c_str(), c.path().c_str(), out.c_str());
     return 128 + (sig > 0 ? sig : SIGTERM);
   } catch (const dem::NumericalFault& e) {
+    end_progress_line();
     std::fprintf(stderr, "millsim %s: error: numerical fault: %s\n  no output written; %s\n", cmd.c_str(), e.what(),
                  last_ok.empty() ? "no checkpoint had been written yet"
                                  : ("the last good checkpoint is kept: " + last_ok).c_str());

@@ -2,7 +2,6 @@
 #include "apps/cli.hpp"
 
 #include <omp.h>
-#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -48,13 +47,6 @@ io::Case load_case(const CommonOptions& opt) { return io::Case::load(opt.case_pa
 std::string output_path(const CommonOptions& opt, const std::string& suffix) {
   if (!opt.out.empty()) return opt.out;
   return std::filesystem::path(opt.case_path).stem().string() + suffix;
-}
-
-bool progress_enabled(const CommonOptions& opt) {
-  if (opt.quiet) return false;
-  const char* ci = std::getenv("CI");
-  if (ci && *ci && std::string(ci) != "0" && std::string(ci) != "false") return false;
-  return isatty(STDERR_FILENO) != 0;
 }
 
 void apply_threads(const CommonOptions& opt) {

@@ -21,7 +21,7 @@ struct CommonOptions {
   std::vector<std::string> sets;     // --set KEY=VALUE (repeatable)
   std::string out;                   // --out FILE.h5 (default: derived from the case name)
   int threads = 0;                   // --threads N (0: OpenMP default / MILLSIM_THREADS)
-  bool quiet = false;                // --quiet (also when not a terminal / CI=true)
+  bool quiet = false;                // --quiet: no progress output (apps/progress.hpp)
 };
 
 // Adds --set, --out, --threads, --quiet, --help, and the positional CASE.
@@ -34,8 +34,7 @@ bool parse(int argc, char** argv, const std::string& usage, po::options_descript
 io::Case load_case(const CommonOptions& opt);
 // Default output path: "<case stem>.h5" in the current directory unless --out given.
 std::string output_path(const CommonOptions& opt, const std::string& suffix = ".h5");
-// Progress lines to stderr only when stderr is a terminal, CI is unset and not --quiet.
-bool progress_enabled(const CommonOptions& opt);
+// (Progress output: apps/progress.hpp, progress_mode.)
 // Applies --threads (omp_set_num_threads) when > 0.
 void apply_threads(const CommonOptions& opt);
 

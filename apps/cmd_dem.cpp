@@ -18,6 +18,7 @@
 #include "apps/dem_case.hpp"
 #include "apps/dem_output.hpp"
 #include "apps/io/h5.hpp"
+#include "apps/progress.hpp"
 
 namespace millsim {
 namespace {
@@ -50,8 +51,8 @@ int cmd_dem(int argc, char** argv) {
   const std::string out = cli::output_path(opt, ".h5");
 
   dem::RunHooks hooks;
-  const bool progress = cli::progress_enabled(opt);
-  if (progress) hooks.message = [](const std::string& s) { std::fprintf(stderr, "millsim dem: %s\n", s.c_str()); };
+  app::ProgressReporter progress("millsim dem: ", app::progress_mode(opt));
+  progress.install(hooks);
   std::filesystem::path vtk_dir;
   int snap = 0;
   if (scene.effects.snapshots) {
@@ -75,6 +76,7 @@ int cmd_dem(int argc, char** argv) {
   app::write_dem_result(h, r, scene);
   h.commit();
   app::finish_checkpoint(out, cks);
+  progress.finish();
   if (!opt.quiet) {
     std::printf("millsim dem: %s -> %s\n%s", c.path().c_str(), out.c_str(), app::dem_summary(r, scene).c_str());
     if (scene.effects.snapshots) std::printf("snapshots: %d in %s\n", snap, vtk_dir.string().c_str());

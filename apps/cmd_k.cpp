@@ -13,6 +13,7 @@
 #include "apps/coupling_app.hpp"
 #include "apps/dem_case.hpp"
 #include "apps/dem_output.hpp"
+#include "apps/progress.hpp"
 #include "coupling/rates.hpp"
 #include "dem/run.hpp"
 
@@ -47,8 +48,8 @@ int cmd_k(int argc, char** argv) {
   const std::string out = cli::output_path(opt, ".h5");
 
   dem::RunHooks hooks;
-  if (cli::progress_enabled(opt))
-    hooks.message = [](const std::string& s) { std::fprintf(stderr, "millsim k: dem: %s\n", s.c_str()); };
+  app::ProgressReporter progress("millsim k: ", app::progress_mode(opt));
+  progress.install(hooks);
   dem::RunResult r;
   if (const int rc = app::run_mill_checkpointed(c, scene, hooks, opt.threads, out, resume, cks, "k", r); rc != 0)
     return rc;
@@ -61,6 +62,7 @@ int cmd_k(int argc, char** argv) {
   h.write_string("/coupling/table", table);
   h.commit();
   app::finish_checkpoint(out, cks);
+  progress.finish();
   if (!opt.quiet) std::printf("millsim k: %s -> %s\n%s", c.path().c_str(), out.c_str(), table.c_str());
   return 0;
 }

@@ -30,6 +30,7 @@
 #include "apps/dem_case.hpp"
 #include "apps/dem_output.hpp"
 #include "apps/pbm_case.hpp"
+#include "apps/progress.hpp"
 #include "coupling/feed.hpp"
 #include "coupling/refresh.hpp"
 #include "dem/run.hpp"
@@ -103,7 +104,7 @@ int cmd_run(int argc, char** argv) {
   c.finish();
   cli::apply_threads(opt);
   const std::string out = cli::output_path(opt, ".h5");
-  const bool progress = cli::progress_enabled(opt);
+  app::ProgressReporter progress("millsim run: ", app::progress_mode(opt));
   const std::vector<double>& x = ps.grid.x;
   const std::size_t n = x.size();
   // The DEM feed must fall on the PBM grid.
@@ -112,10 +113,11 @@ int cmd_run(int argc, char** argv) {
       c.fail("dem.species", "feed species '" + sp.name + "' (" + fmt("%g", 2e3 * sp.radius) +
                                 " mm) is coarser than the top size of the PBM grid (" + fmt("%g", 1e3 * x[0]) + " mm)");
 
+  // phase: the outer step ("initial DEM", "refresh 1/3 at 10 min"), shown before the DEM's phase.
   auto dem_hooks = [&](const std::string& phase) {
     dem::RunHooks hooks;
-    if (progress)
-      hooks.message = [phase](const std::string& m) { std::fprintf(stderr, "millsim run: %s: dem: %s\n", phase.c_str(), m.c_str()); };
+    progress.set_step(phase);
+    progress.install(hooks);
     hooks.guards = true;
     hooks.limits = cks.limits;
     return hooks;
@@ -134,7 +136,7 @@ int cmd_run(int argc, char** argv) {
 
   // ---- initial DEM run (checkpointed, resumable) and rates ----
   dem::RunResult r0;
-  if (const int rc = app::run_mill_checkpointed(c, scene, dem_hooks("t = 0"), opt.threads, out, resume, cks, "run", r0);
+  if (const int rc = app::run_mill_checkpointed(c, scene, dem_hooks("initial DEM"), opt.threads, out, resume, cks, "run", r0);
       rc != 0)
     return rc;
   const coupling::RateResult k0 = coupling::breakage_rates(r0.spectrum, cs.constants, cs.options);
@@ -173,10 +175,10 @@ int cmd_run(int argc, char** argv) {
       const coupling::FeedScene fsc = coupling::scene_with_feed(scene, x, m, cutoff);
       const std::string phase = "refresh " + std::to_string(nref) + "/" + std::to_string(std::max(total_ref, nref)) +
                                 " at " + fmt("%.4g", t / 60) + " min";
-      if (progress) {
+      if (progress.active()) {
         std::int64_t np = 0;
         for (auto v : fsc.feed.count) np += v;
-        std::fprintf(stderr, "millsim run: %s: %lld feed particles\n", phase.c_str(), static_cast<long long>(np));
+        progress.message(phase + ": " + std::to_string(np) + " feed particles");
       }
       const dem::RunResult r = run_dem(fsc.scene, phase);
       const coupling::GridRates g = coupling::rates_for_grid(r.spectrum, x, cs.constants, cs.options);
@@ -193,8 +195,7 @@ int cmd_run(int argc, char** argv) {
             return std::vector<double>(solver.state().data(), solver.state().data() + solver.state().size());
           });
     } catch (const RefreshFault& f) {
-      std::fprintf(stderr, "millsim run: error: numerical fault in the DEM run of the %s\n  no output written\n",
-                   f.what.c_str());
+      progress.print("millsim run: error: numerical fault in the DEM run of the " + f.what + "\n  no output written");
       return 3;
     }
     for (std::size_t i = 0; i < h.mass.size(); ++i)
@@ -297,6 +298,7 @@ int cmd_run(int argc, char** argv) {
     h.commit();
   }
   app::finish_checkpoint(out, cks);
+  progress.finish();
   if (!opt.quiet) std::printf("millsim run: %s -> %s, %s\n%s", c.path().c_str(), out.c_str(), csv.c_str(), t.str().c_str());
 
   // ---- plots (optional post-processing) ----

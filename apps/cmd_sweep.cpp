@@ -36,6 +36,7 @@
 #include "apps/cli.hpp"
 #include "apps/command.hpp"
 #include "apps/coupling_app.hpp"
+#include "apps/progress.hpp"
 
 extern char** environ;
 
@@ -206,7 +207,7 @@ int cmd_sweep(int argc, char** argv) {
   const std::string self = fs::read_symlink("/proc/self/exe").string();
   int threads = opt.threads;
   if (threads <= 0) threads = std::max(1u, std::thread::hardware_concurrency() / static_cast<unsigned>(jobs));
-  const bool progress = cli::progress_enabled(opt);
+  const bool progress = app::progress_mode(opt) == app::ProgressMode::Terminal;  // (for now)
 
   // ---- run this rank's points ----
   std::vector<std::size_t> todo;

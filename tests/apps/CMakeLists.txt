@@ -21,3 +21,9 @@ target_compile_definitions(test_faults PRIVATE MILLSIM_EXE="$<TARGET_FILE:millsi
                            MILLSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_faults millsim)
 gtest_discover_tests(test_faults PROPERTIES LABELS "apps")
+
+# The progress reporter's rendering (terminal line, log lines, rate limiting, time left).
+add_executable(test_progress test_progress.cpp)
+millsim_target_defaults(test_progress)
+target_link_libraries(test_progress PRIVATE millsim_io GTest::gtest_main)
+gtest_discover_tests(test_progress PROPERTIES LABELS "apps")
