@@ -106,8 +106,9 @@ std::string read_file(const fs::path& p) {
   return s.str();
 }
 
-// Spawn `argv` with stdout+stderr to `log`. Returns the pid.
-pid_t spawn(const std::vector<std::string>& args, const fs::path& log) {
+// Spawn `argv` with stdout+stderr to `log`, and the point's progress written to `status`
+// (MILLSIM_PROGRESS_FILE, apps/progress.hpp) unless it is empty. Returns the pid.
+pid_t spawn(const std::vector<std::string>& args, const fs::path& log, const fs::path& status) {
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
   posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
@@ -115,8 +116,14 @@ pid_t spawn(const std::vector<std::string>& args, const fs::path& log) {
   std::vector<char*> av;
   for (const auto& a : args) av.push_back(const_cast<char*>(a.c_str()));
   av.push_back(nullptr);
+  const std::string key = "MILLSIM_PROGRESS_FILE=", var = key + status.string();
+  std::vector<char*> ev;
+  for (char** e = environ; *e != nullptr; ++e)
+    if (std::strncmp(*e, key.c_str(), key.size()) != 0) ev.push_back(*e);
+  if (!status.empty()) ev.push_back(const_cast<char*>(var.c_str()));
+  ev.push_back(nullptr);
   pid_t pid = 0;
-  const int rc = posix_spawn(&pid, av[0], &fa, nullptr, av.data(), environ);
+  const int rc = posix_spawn(&pid, av[0], &fa, nullptr, av.data(), ev.data());
   posix_spawn_file_actions_destroy(&fa);
   if (rc != 0) throw std::runtime_error("cannot start " + args[0] + ": " + std::strerror(rc));
   return pid;
@@ -207,7 +214,7 @@ int cmd_sweep(int argc, char** argv) {
   const std::string self = fs::read_symlink("/proc/self/exe").string();
   int threads = opt.threads;
   if (threads <= 0) threads = std::max(1u, std::thread::hardware_concurrency() / static_cast<unsigned>(jobs));
-  const bool progress = app::progress_mode(opt) == app::ProgressMode::Terminal;  // (for now)
+  app::ProgressReporter progress("millsim sweep: ", app::progress_mode(opt));
 
   // ---- run this rank's points ----
   std::vector<std::size_t> todo;
@@ -217,15 +224,45 @@ int cmd_sweep(int argc, char** argv) {
     fs::remove(fs::path(dir) / (point_name(p) + ".failed"));
     todo.push_back(p);
   }
-  if (progress)
-    std::fprintf(stderr, "millsim sweep: rank %d/%d: %zu points to run, %zu already done, %d at once\n", rank,
-                 size, todo.size(), skipped, jobs);
-  struct Running { pid_t pid; std::size_t p; std::chrono::steady_clock::time_point t0; };
+  if (progress.active())
+    progress.message("rank " + std::to_string(rank) + "/" + std::to_string(size) + ": " + std::to_string(todo.size()) +
+                     " points to run, " + std::to_string(skipped) + " already done, " + std::to_string(jobs) + " at once");
+  // index: the point's place in todo (the outer step "point index+1/todo").
+  struct Running { pid_t pid; std::size_t p, index; std::chrono::steady_clock::time_point t0; };
   std::vector<Running> running;
   std::size_t next = 0, finished = 0, failed = 0;
   auto t_start = std::chrono::steady_clock::now();
+  auto status_path = [&](std::size_t p) { return fs::path(dir) / (point_name(p) + ".progress"); };
+  auto seconds_since = [](std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  // Sweep time left: the wall time per finished point (with --jobs at once) times the points
+  // left, less the time since the last one finished; unknown before the first.
+  double t_last = 0;  // wall s from the start to the last point finished
+  auto sweep_left = [&]() {
+    if (finished == 0) return -1.0;
+    const double per = t_last / static_cast<double>(finished);
+    return std::max(0.0, per * static_cast<double>(todo.size() - finished) - (seconds_since(t_start) - t_last));
+  };
+  // The status line: the oldest running point, with the progress its run writes.
+  auto show_status = [&]() {
+    if (running.empty() || !progress.due()) return;
+    const Running& r = running.front();
+    std::string line = "point " + std::to_string(r.index + 1) + "/" + std::to_string(todo.size()) + " " + point_name(r.p);
+    dem::RunProgress rp;
+    std::string step;
+    if (fs::exists(status_path(r.p)) && app::parse_status_record(read_file(status_path(r.p)), rp, step))
+      line += ": " + (step.empty() ? "" : step + ": ") + app::progress_status(rp);
+    else
+      line += ": running " + app::format_duration(seconds_since(r.t0));
+    if (running.size() > 1) line += " (+" + std::to_string(running.size() - 1) + " running)";
+    line += " | " + std::to_string(finished) + "/" + std::to_string(todo.size()) + " done, sweep left " +
+            app::format_duration(sweep_left());
+    progress.show(line);
+  };
   while (next < todo.size() || !running.empty()) {
     while (next < todo.size() && static_cast<int>(running.size()) < jobs) {
+      const std::size_t index = next;
       const std::size_t p = todo[next++];
       const auto vals = point_values(p);
       std::vector<std::string> args = {self, job, opt.case_path, "--quiet", "--threads", std::to_string(threads),
@@ -233,17 +270,30 @@ int cmd_sweep(int argc, char** argv) {
       if (job == "run") args.push_back("--no-plots");  // plots of a sweep: from the gathered file
       for (const auto& s : opt.sets) { args.push_back("--set"); args.push_back(s); }
       for (std::size_t k = 0; k < vary.size(); ++k) { args.push_back("--set"); args.push_back(vary[k].key + "=" + vals[k]); }
-      running.push_back({spawn(args, fs::path(dir) / (point_name(p) + ".log")), p, std::chrono::steady_clock::now()});
+      const fs::path st = progress.active() ? status_path(p) : fs::path();
+      running.push_back({spawn(args, fs::path(dir) / (point_name(p) + ".log"), st), p, index,
+                         std::chrono::steady_clock::now()});
     }
     int status = 0;
-    const pid_t pid = ::waitpid(-1, &status, 0);
+    pid_t pid = 0;
+    if (progress.active()) {  // poll, showing the progress, until a point ends
+      while ((pid = ::waitpid(-1, &status, WNOHANG)) == 0) {
+        show_status();
+        std::this_thread::sleep_for(std::chrono::milliseconds(200));
+      }
+    } else {
+      pid = ::waitpid(-1, &status, 0);
+    }
     if (pid < 0) throw std::runtime_error(std::string("waitpid: ") + std::strerror(errno));
     auto it = std::find_if(running.begin(), running.end(), [&](const Running& r) { return r.pid == pid; });
     if (it == running.end()) continue;
     const std::size_t p = it->p;
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - it->t0).count();
+    const double secs = seconds_since(it->t0);
     running.erase(it);
     ++finished;
+    t_last = seconds_since(t_start);
+    std::error_code ec;
+    fs::remove(status_path(p), ec);
     const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0 && fs::exists(fs::path(dir) / (point_name(p) + ".h5"));
     if (!ok) {
       ++failed;
@@ -252,18 +302,18 @@ int cmd_sweep(int argc, char** argv) {
       io::write_text_atomic((fs::path(dir) / (point_name(p) + ".failed")).string(),
                             "token " + token + "\nexit " + std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) +
                                 "\n" + log);
-      std::fprintf(stderr, "millsim sweep: point %s failed (see %s)\n", point_name(p).c_str(),
-                   (fs::path(dir) / (point_name(p) + ".log")).c_str());
+      progress.print("millsim sweep: point " + point_name(p) + " failed (see " +
+                     (fs::path(dir) / (point_name(p) + ".log")).string() + ")");
     }
-    if (progress) {
-      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-      const double eta = el / static_cast<double>(finished) * static_cast<double>(todo.size() - finished);
-      std::fprintf(stderr, "  [%zu/%zu] %s %s in %.1f s; elapsed %.0f s, ETA %.0f s\n", finished, todo.size(),
-                   point_name(p).c_str(), ok ? "done" : "FAILED", secs, el, eta);
-    }
+    if (progress.active())
+      progress.message("[" + std::to_string(finished) + "/" + std::to_string(todo.size()) + "] " + point_name(p) + " " +
+                       (ok ? "done" : "FAILED") + " in " + app::format_duration(secs) + "; elapsed " +
+                       app::format_duration(seconds_since(t_start)) + ", sweep left " +
+                       app::format_duration(sweep_left()));
   }
   io::write_text_atomic((fs::path(dir) / ("rank-" + std::to_string(rank) + "-of-" + std::to_string(size) + ".done")).string(),
                         token + "\n");
+  progress.finish();
   if (rank != 0) return failed ? 1 : 0;
 
   // ---- rank 0: wait for the other ranks of this launch, then gather ----
