@@ -1,10 +1,12 @@
 // Throughput of the DEM engine on a Kotake mill (science.md §5) from a spun-up state:
 //   dem_mill_bench CASE STEPS REPEATS [off=EFFECT ...] [zero=EFFECT ...] [balance=measured|work] [skin=M[,M...]] [threads=N[,N...]]
-//                  [integration=portable|avx2|avx512] [prefetch=auto|on|off]
+//                  [integration=portable|avx2|avx512] [prefetch=auto|on|off] [law=NAME] [yield=PA]
 // CASE: 30-3 | 20-3 | 10-3 | 5-3 | 30-6 | 3-1.5 | 3-1.5q (3-1.5 in a quarter of the drum's length). One simulation is prepared (insert, settle
 // PREP_SETTLE s, rotate PREP_SPIN s; defaults 0.3 and 0.5) and its state exported; every
 // timed block then starts from that same state (import_state), so repeats, thread counts,
-// skins and effect settings all time the same stretch of the same bed. Order: for each
+// skins and effect settings all time the same stretch of the same bed. law=: the normal contact
+// law of the timed blocks (the state is prepared with the viscous law), yield=: its yield
+// pressure (thornton_ning). Order: for each
 // repeat, for each skin, for each thread count (default 1,2). Impact logging is on unless
 // off=impact_log. zero=rolling | zero=tangential: the effect stays on, with its coefficient
 // (every pair's rolling or sliding friction) set to 0, so the bed moves as with off=EFFECT
@@ -134,6 +136,17 @@ int main(int argc, char** argv) {
       offs += " " + off;
       continue;
     }
+    if (off.rfind("law=", 0) == 0) {  // the normal contact law of the timed blocks (dem/contact_laws.hpp)
+      s.normal_law = law_index(off.substr(4));
+      if (s.normal_law < 0) { std::fprintf(stderr, "unknown normal law %s\n", off.c_str()); return 2; }
+      offs += " " + off;
+      continue;
+    }
+    if (off.rfind("yield=", 0) == 0) {  // thornton_ning's yield pressure, Pa
+      s.yield_pressure = std::atof(off.c_str() + 6);
+      offs += " " + off;
+      continue;
+    }
     if (off == "off=tangential") s.effects.tangential = false;
     else if (off == "off=rolling") s.effects.rolling = false;
     else if (off == "off=impact_log") s.effects.impact_log = false;
@@ -251,6 +264,9 @@ int main(int argc, char** argv) {
           std::printf("\n");
         }
         const auto& ph = sim.phase_times();
+        if (th == 1 && sim.touching_contacts() > 0)
+          std::printf("    pair loop %.1f ns a touching contact (thread 0's pair time / steps / contacts now)\n",
+                      1e9 * ph[0].pairs / (static_cast<double>(steps) * sim.touching_contacts()));
         for (int q = 0; q < static_cast<int>(ph.size()); ++q) {
           const PhaseTimes& p = ph[q];
           const double tot = p.total() > 0 ? p.total() : 1;
