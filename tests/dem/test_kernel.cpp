@@ -10,6 +10,8 @@
 // 1e-9 of the largest speed, energies to 1e-9 relative.
 #include <gtest/gtest.h>
 
+#include <type_traits>
+
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -218,6 +220,7 @@ struct Outcome : Compared {
   std::size_t touching_eng = 0, touching_ref = 0, contacts_seen = 0, sliding_seen = 0;
   std::size_t partitions = 0;  // distinct row partitions seen (at the ends of 10-step chunks)
   std::vector<int> last_split;
+  std::size_t beyond_yield = 0;  // thornton_ning: touching contacts at the end loaded past delta_y
 };
 
 // Law: the normal law of the engine and of the reference (the reference's constants are
@@ -231,6 +234,7 @@ Outcome run_cluster(int threads, int steps, Balance balance, const std::vector<d
   s.effects.gravity = false;
   s.attraction = Clip ? Attraction::Clip : Attraction::Allow;
   s.normal_law = law_index(Law::name);
+  s.yield_pressure = 1e6;  // thornton_ning: yield speed ~0.15 m/s, below the cluster's impacts
   s.dt = 2e-6;
   Simulation sim(s, threads);
   if (!shares.empty()) sim.set_fixed_shares(shares);
@@ -260,7 +264,14 @@ Outcome run_cluster(int threads, int steps, Balance balance, const std::vector<d
       pp[a * 2 + b] = ref_params(ma, mb, ra, rb, 4.0 / 3.0 * std::numbers::pi * ra * ra * ra * ma.density,
                                  4.0 / 3.0 * std::numbers::pi * rb * rb * rb * mb.density, in);
       // science.md §4b: Hertz loading (the same kn), delta_p = (1 - e^2) delta_max.
-      if constexpr (Law::memory) pp[a * 2 + b].cn = 1.0 - in.restitution * in.restitution;
+      if constexpr (std::is_same_v<Law, HysteresisHertz>) pp[a * 2 + b].cn = 1.0 - in.restitution * in.restitution;
+      // Thornton & Ning: the viscous kn, cn; delta_y = R* (pi p_y / 2 E*)^2, kp = pi p_y R*.
+      if constexpr (std::is_same_v<Law, ThorntonNing>) {
+        const double estar = 1.0 / ((1 - ma.poisson * ma.poisson) / ma.youngs() + (1 - mb.poisson * mb.poisson) / mb.youngs());
+        const double rstar = ra * rb / (ra + rb), q = std::numbers::pi * s.yield_pressure / (2.0 * estar);
+        pp[a * 2 + b].c3 = rstar * q * q;
+        pp[a * 2 + b].c4 = std::numbers::pi * s.yield_pressure * rstar;
+      }
     }
   using F = Flags<true, true, true, Clip, Law>;
   RefHist hist;
@@ -285,6 +296,10 @@ Outcome run_cluster(int threads, int steps, Balance balance, const std::vector<d
   compare(sim, bed, acc, out);
   out.touching_eng = sim.touching_contacts();
   out.touching_ref = hist.size();
+  for (const auto& [ids, hl] : hist)
+    if (hl.first.touching && hl.first.dmax > pp[static_cast<std::size_t>(sp[ids.first]) * 2 + sp[ids.second]].c3 &&
+        pp[static_cast<std::size_t>(sp[ids.first]) * 2 + sp[ids.second]].c3 > 0)
+      ++out.beyond_yield;
   return out;
 }
 
@@ -307,6 +322,7 @@ void check(int threads, Balance balance = Balance::Work, const std::vector<doubl
     EXPECT_LT(std::fabs(o.last_split[1] / n - shares[0]), 0.15) << "first thread's rows " << o.last_split[1];
   }
   EXPECT_EQ(o.touching_eng, o.touching_ref);
+  if constexpr (std::is_same_v<Law, ThorntonNing>) EXPECT_GT(o.beyond_yield, 0u) << "no contact reached the yield";
   expect_agreement(o);
   EXPECT_GT(o.ref.d_normal, 0);
   EXPECT_GT(o.ref.d_sliding, 0);
@@ -326,6 +342,12 @@ TEST(Kernel, PairLoopEqualsBruteForceScalarKernel) {
 TEST(Kernel, PairLoopEqualsBruteForceHysteretic) {
   check<false, HysteresisHertz>(1);
   check<false, HysteresisHertz>(2);
+}
+
+// Thornton & Ning (extra constants c3, c4 gathered; the clipped variant too).
+TEST(Kernel, PairLoopEqualsBruteForceThorntonNing) {
+  check<false, ThorntonNing>(2);
+  check<true, ThorntonNing>(1);
 }
 
 TEST(Kernel, PairLoopEqualsBruteForceScalarKernelClipped) {
