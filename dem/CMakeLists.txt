@@ -1,4 +1,11 @@
 # millsim_dem: the DEM engine (no file I/O). See docs/ARCHITECTURE.md, section "dem".
-add_library(millsim_dem scene.cpp simulation.cpp run.cpp state.cpp)
+add_library(millsim_dem
+  scene.cpp
+  simulation.cpp
+  events.cpp
+  ledger.cpp
+  state.cpp
+  run.cpp
+)
 millsim_target_defaults(millsim_dem)
 target_link_libraries(millsim_dem PUBLIC OpenMP::OpenMP_CXX)
