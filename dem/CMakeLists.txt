@@ -2,6 +2,7 @@
 add_library(millsim_dem
   scene.cpp
   simulation.cpp
+  insertion.cpp
   events.cpp
   ledger.cpp
   state.cpp
