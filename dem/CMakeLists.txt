@@ -3,6 +3,7 @@ add_library(millsim_dem
   scene.cpp
   simulation.cpp
   insertion.cpp
+  partition.cpp
   events.cpp
   ledger.cpp
   state.cpp

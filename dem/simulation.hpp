@@ -380,7 +380,14 @@ class Simulation {
   // After every thread's foreign_end (a barrier): shared_ of the particles [p0, p1) (those
   // that the rows of two or more threads write to), then (another barrier) thread t's list
   // without the shared ones, split by owner (foreign_split).
-  void foreign_mark_shared(std::size_t p0, std::size_t p1);
+  // (Defined here: the team's rebuild and build_foreign inline it.)
+  void foreign_mark_shared(std::size_t p0, std::size_t p1) {
+    for (std::size_t j = p0; j < p1; ++j) {
+      int n = 0;
+      for (int t = 0; t < nthreads_; ++t) n += fseen_[t][j];
+      shared_[j] = n > 1;
+    }
+  }
   void foreign_split(int t);
   std::vector<std::vector<std::uint8_t>> fseen_;  // scratch of build_foreign_of, per thread
   // Particles that the rows of two or more threads write to (2+ threads): every pair force
