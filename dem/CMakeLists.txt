@@ -1,8 +1,11 @@
 # millsim_dem: the DEM engine (no file I/O). See docs/ARCHITECTURE.md, section "dem".
+# The step path is one translation unit, step/step_loop.cpp, which includes its parts
+# (step/*.hpp): see its opening.
 add_library(millsim_dem
   scene.cpp
   simulation.cpp
   insertion.cpp
+  step/step_loop.cpp
   partition.cpp
   events.cpp
   ledger.cpp

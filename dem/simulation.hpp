@@ -244,7 +244,14 @@ class Simulation {
   // rad_, mass_, inertia_, invm_, invi_ from spc_ and the species tables (set_species_constants,
   // which add_particle and the re-sort's permute also use).
   void gather_species_constants();
-  void set_species_constants(std::size_t i, int sp);  // particle i's entries, species sp
+  // (Defined here: add_particle, gather_species_constants and the re-sort inline it.)
+  void set_species_constants(std::size_t i, int sp) {  // particle i's entries, species sp
+    rad_[i] = scene_.species[sp].radius;
+    mass_[i] = spmass_[sp];
+    inertia_[i] = spinertia_[sp];
+    invm_[i] = 1.0 / spmass_[sp];
+    invi_[i] = 1.0 / spinertia_[sp];
+  }
   // Contacts are logged (impact log, or every contact for impact scenes): the history pools
   // and wall slots then carry a LogHist.
   bool logs_contacts() const { return scene_.effects.impact_log || scene_.log_all_contacts; }

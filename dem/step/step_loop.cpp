@@ -1,0 +1,2143 @@
+// The step path, one translation unit. step(n) cuts n into regions of at most 1000 steps;
+// step_region picks the kernel of a region (the normal law and the effects: tangential,
+// rolling, logging, clipped attraction: 48 instantiations) and runs run_steps<F>: one parallel
+// region, two barriers a step — part A; the rebuild of the list when a particle has moved half
+// the skin; the pair loop; part D (the other threads' force buffers, the walls, the
+// integration kernels).
+// Everything the step loop calls or inlines is compiled in this one translation unit, as when
+// dem/ was one file, and so to the machine code of then (docs/ARCHITECTURE.md, "dem", gives
+// the few differences): with the contact step, the wall candidates, the integration kernels
+// or the rebuild in translation units of their own, the compiler allocated registers and
+// inlined differently in the pair loop and the step loop (the arithmetic the same).
+// Enters: the state at the call; leaves: the state n steps on, each region's events and
+// energy blocks (processed at its end: process_events, dem/events.cpp), the phase times.
+// Hot: all of it.
+#include "dem/simulation.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include "dem/internal.hpp"
+
+#if MILLSIM_HAVE_X86_KERNELS
+#include <cpuid.h>
+#include <immintrin.h>
+#endif
+
+namespace millsim::dem {
+
+namespace {
+
+// Event keys (Simulation::tkey_): the phase of the step in the top two bits, then the place.
+constexpr std::uint64_t kKeyRebuild = 0, kKeyPair = 1ull << 62, kKeyWall = 2ull << 62;
+inline std::uint64_t wall_key(std::size_t i, int slot) {
+  return kKeyWall | (static_cast<std::uint64_t>(i) << 8) | static_cast<std::uint64_t>(slot);
+}
+// The energy sums of one block of rows or particles at a time (Simulation::pacc_, wacc_; a
+// block is i >> shift): a local copy of the current block's accumulator, stored back when
+// the next block begins and at the end, so each block's sum is made in list (particle) order.
+struct BlockAcc {
+  BlockAcc(EnergyAcc* b, int s) : blocks(b), shift(s) {}
+  EnergyAcc* blocks;
+  int shift;
+  int cur = -1;
+  EnergyAcc acc;
+  void at(int i) {
+    const int b = i >> shift;
+    if (b == cur) return;
+    if (cur >= 0) blocks[cur] = acc;
+    cur = b;
+    acc = blocks[b];
+  }
+  void done() {
+    if (cur >= 0) blocks[cur] = acc;
+  }
+};
+constexpr int kBatch = 128;  // contacts per batch of the pair loop (its arrays stay in L1: 256 was 30 % slower)
+// The touching contacts of a batch of the pair loop: inputs, then results in place.
+struct alignas(64) Soa {
+  double dx[kBatch], dy[kBatch], dz[kBatch], r2[kBatch], sr[kBatch];
+  double dvx[kBatch], dvy[kBatch], dvz[kBatch], wsx[kBatch], wsy[kBatch], wsz[kBatch];
+  double kn[kBatch], cn[kBatch], kt[kBatch], ct[kBatch], mus[kBatch];
+  double sx[kBatch], sy[kBatch], sz[kBatch];        // spring (in: previous, out: new)
+  double tdx[kBatch], tdy[kBatch], tdz[kBatch];     // tangential damping force (prev / new)
+  double tsx[kBatch], tsy[kBatch], tsz[kBatch];     // tangential spring force (prev / new)
+  double fnd[kBatch], ut[kBatch];                   // normal damping force, spring energy (prev / new)
+  double fx[kBatch], fy[kBatch], fz[kBatch];        // force on a
+  double cx[kBatch], cy[kBatch], cz[kBatch];        // n x ft
+  double fn[kBatch], un[kBatch], wdn[kBatch], wdt[kBatch], wsl[kBatch], delta[kBatch], vn[kBatch];
+  double unp[kBatch], dmx[kBatch];                  // laws with memory: un of the previous step, delta_max
+};
+
+// The contact step of eval_contact (contact.hpp) for the m contacts of a batch: the same law
+// functions (the normal law Law, contact_laws.hpp; the tangential law, contact_tangential.hpp)
+// on the lanes of the batch, branch-free, in three short loops: each chains square roots and
+// divisions, and a short loop body lets the core keep many contacts in flight (one long body
+// was bound by that chain's latency).
+// Pair (Geometry): the normal and overlap from the centre distance, vrel from the velocities.
+// Wall (!Geometry): the gather put the unit normal in dx, dy, dz, vrel in dvx, dvy, dvz and the
+// overlap in delta (wall_forces' geometry, its expressions), so only delta^(1/2), delta^(1/4).
+template <class Law, bool Tangential, bool Clip, bool Geometry = true>
+[[gnu::always_inline]] inline void contact_step(Soa& S, int m, double dt) {
+  if constexpr (!Geometry) {
+#pragma omp simd
+    for (int u = 0; u < m; ++u) {
+      const double sd = std::sqrt(S.delta[u]);
+      S.r2[u] = sd;            // delta^(1/2)
+      S.sr[u] = std::sqrt(sd);  // delta^(1/4)
+    }
+  } else {
+#pragma omp simd
+    for (int u = 0; u < m; ++u) {
+      const double dist = std::sqrt(S.r2[u]);
+      const double inv = 1.0 / dist;
+      const double nx = S.dx[u] * inv, ny = S.dy[u] * inv, nz = S.dz[u] * inv;
+      const double delta = S.sr[u] - dist;
+      // vrel = (v_i - v_j) - (r_i w_i + r_j w_j) x n
+      const double vx = S.dvx[u] - (S.wsy[u] * nz - S.wsz[u] * ny);
+      const double vy = S.dvy[u] - (S.wsz[u] * nx - S.wsx[u] * nz);
+      const double vz = S.dvz[u] - (S.wsx[u] * ny - S.wsy[u] * nx);
+      const double sd = std::sqrt(delta);
+      S.dx[u] = nx; S.dy[u] = ny; S.dz[u] = nz;     // now: the unit normal
+      S.dvx[u] = vx; S.dvy[u] = vy; S.dvz[u] = vz;  // now: vrel
+      S.delta[u] = delta;
+      S.r2[u] = sd;                                 // now: delta^(1/2)
+      S.sr[u] = std::sqrt(sd);                      // now: delta^(1/4)
+    }
+  }
+#pragma omp simd
+  for (int u = 0; u < m; ++u) {
+    const double nx = S.dx[u], ny = S.dy[u], nz = S.dz[u];
+    const double vx = S.dvx[u], vy = S.dvy[u], vz = S.dvz[u];
+    const double vn = vx * nx + vy * ny + vz * nz;
+    const double unp = Law::memory ? S.unp[u] : 0.0;
+    const double dmx = Law::memory ? S.dmx[u] : 0.0;
+    const NormalStep ns =
+        Law::template step<Clip>(NormalIn{S.kn[u], S.cn[u], S.delta[u], S.r2[u], S.sr[u], vn, S.fnd[u], unp, dmx, dt});
+    S.un[u] = ns.un;
+    S.wdn[u] = ns.wd;
+    S.fnd[u] = ns.fw;
+    if constexpr (Law::memory) S.dmx[u] = ns.dmax;
+    const double fn = ns.fn;
+    S.fn[u] = fn;
+    S.vn[u] = vn;
+    S.fx[u] = fn * nx; S.fy[u] = fn * ny; S.fz[u] = fn * nz;
+    if constexpr (Tangential) {
+      const TangentialSpring ts = tangential_spring(nx, ny, nz, vx, vy, vz, vn, S.sx[u], S.sy[u], S.sz[u], dt);
+      S.sx[u] = ts.sx; S.sy[u] = ts.sy; S.sz[u] = ts.sz;
+      S.dvx[u] = ts.vtx; S.dvy[u] = ts.vty; S.dvz[u] = ts.vtz;  // now: vt
+    }
+  }
+  if constexpr (Tangential) {
+#pragma omp simd
+    for (int u = 0; u < m; ++u) {
+      const double nx = S.dx[u], ny = S.dy[u], nz = S.dz[u];
+      const TangentialForce tf =
+          tangential_force(S.kt[u] * S.r2[u], S.ct[u] * S.sr[u], S.mus[u], S.fn[u], S.dvx[u], S.dvy[u], S.dvz[u],
+                           S.sx[u], S.sy[u], S.sz[u], S.tdx[u], S.tdy[u], S.tdz[u], S.tsx[u], S.tsy[u], S.tsz[u],
+                           S.ut[u], dt);
+      S.wdt[u] = tf.wdt;
+      S.wsl[u] = tf.wsl;
+      S.sx[u] = tf.sx; S.sy[u] = tf.sy; S.sz[u] = tf.sz;
+      S.tdx[u] = tf.tdx; S.tdy[u] = tf.tdy; S.tdz[u] = tf.tdz;
+      S.tsx[u] = tf.tsx; S.tsy[u] = tf.tsy; S.tsz[u] = tf.tsz;
+      S.ut[u] = tf.ut;
+      S.fx[u] += tf.ftx; S.fy[u] += tf.fty; S.fz[u] += tf.ftz;
+      // n x ft (torques: tau_a = -R_a n x ft, tau_b = -R_b n x ft)
+      S.cx[u] = ny * tf.ftz - nz * tf.fty;
+      S.cy[u] = nz * tf.ftx - nx * tf.ftz;
+      S.cz[u] = nx * tf.fty - ny * tf.ftx;
+    }
+  }
+}
+
+// Compiled for AVX-512, AVX2 and generic x86-64, chosen at run time (the lanes are
+// independent and -ffp-contract=off forbids fused multiply-adds: every clone computes the
+// same bits as the generic code, only more contacts at once). One set per law of the list
+// (the law's tag selects the overload).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define MILLSIM_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#else
+#define MILLSIM_CLONES
+#endif
+template <class Law> struct LawTag {};
+#define MILLSIM_LAW_STEPS(L)                                                                                       \
+  MILLSIM_CLONES void contact_step_tc(LawTag<L>, Soa& S, int m, double dt) { contact_step<L, true, true>(S, m, dt); }   \
+  MILLSIM_CLONES void contact_step_t(LawTag<L>, Soa& S, int m, double dt) { contact_step<L, true, false>(S, m, dt); }   \
+  MILLSIM_CLONES void contact_step_c(LawTag<L>, Soa& S, int m, double dt) { contact_step<L, false, true>(S, m, dt); }   \
+  MILLSIM_CLONES void contact_step_n(LawTag<L>, Soa& S, int m, double dt) { contact_step<L, false, false>(S, m, dt); }  \
+  MILLSIM_CLONES void wall_step_tc(LawTag<L>, Soa& S, int m, double dt) { contact_step<L, true, true, false>(S, m, dt); } \
+  MILLSIM_CLONES void wall_step_t(LawTag<L>, Soa& S, int m, double dt) { contact_step<L, true, false, false>(S, m, dt); } \
+  MILLSIM_CLONES void wall_step_c(LawTag<L>, Soa& S, int m, double dt) { contact_step<L, false, true, false>(S, m, dt); } \
+  MILLSIM_CLONES void wall_step_n(LawTag<L>, Soa& S, int m, double dt) { contact_step<L, false, false, false>(S, m, dt); }
+MILLSIM_LAW_STEPS(ViscousHertz)
+MILLSIM_LAW_STEPS(HysteresisHertz)
+MILLSIM_LAW_STEPS(LinearDashpot)
+#undef MILLSIM_LAW_STEPS
+// The batch's step for kernel F (pair or wall).
+template <class F, bool Geometry>
+[[gnu::always_inline]] inline void batch_step(Soa& S, int m, double dt) {
+  constexpr LawTag<typename F::law> tag{};
+  if constexpr (Geometry) {
+    if constexpr (F::tangential && F::clip) contact_step_tc(tag, S, m, dt);
+    else if constexpr (F::tangential) contact_step_t(tag, S, m, dt);
+    else if constexpr (F::clip) contact_step_c(tag, S, m, dt);
+    else contact_step_n(tag, S, m, dt);
+  } else {
+    if constexpr (F::tangential && F::clip) wall_step_tc(tag, S, m, dt);
+    else if constexpr (F::tangential) wall_step_t(tag, S, m, dt);
+    else if constexpr (F::clip) wall_step_c(tag, S, m, dt);
+    else wall_step_n(tag, S, m, dt);
+  }
+}
+// eval_contact's updates of the history h, the energy accumulators and the impact log lh
+// (Log kernels) from contact u of a batch computed by contact_step: the same operations in
+// the same order (a fresh contact starts from empty records). Returns the force on a.
+template <class F>
+[[gnu::always_inline]] inline Vec3 apply_step(const Soa& S, int u, bool first, double m_R, double t,
+                                              ContactHist& h, LogHist* lh, EnergyAcc& acc) {
+  if (first) {
+    h = ContactHist{};
+    h.touching = 1;
+  }
+  h.un = S.un[u];
+  acc.d_normal += S.wdn[u];
+  h.fnd_prev = S.fnd[u];
+  if constexpr (F::law::memory) h.dmax = static_cast<float>(S.dmx[u]);
+  if constexpr (F::tangential) {
+    h.spring = Vec3{S.sx[u], S.sy[u], S.sz[u]};
+    acc.d_tangential += S.wdt[u];
+    acc.d_sliding += S.wsl[u];
+    h.ftd_prev = Vec3{S.tdx[u], S.tdy[u], S.tdz[u]};
+    h.fts_prev = Vec3{S.tsx[u], S.tsy[u], S.tsz[u]};
+    h.ut_prev = S.ut[u];
+  }
+  if constexpr (F::log) {
+    if (first) {
+      *lh = LogHist{};
+      lh->e_coll = 0.5 * m_R * S.vn[u] * S.vn[u];  // Eqs. 16-17
+      lh->t_start = t;
+    }
+    lh->ed_n += S.wdn[u];
+    lh->ed_t += F::tangential ? S.wdt[u] : 0.0;
+    // Peaks without a branch (it was mispredicted); std::max(a, b) = a < b ? b : a keeps the
+    // old value on a NaN, as the comparison did.
+    lh->f_peak = std::max(lh->f_peak, S.fn[u]);
+    lh->d_peak = std::max(lh->d_peak, S.delta[u]);
+  }
+  return Vec3{S.fx[u], S.fy[u], S.fz[u]};
+}
+
+// The mill's shell and end caps for a particle at x (radius r, touching wall slots mask):
+// each wall it may touch, in slot order, as visit(slot, n, delta, rc, vw) — n the unit normal
+// from the wall to the particle, delta the overlap (<= 0: apart), rc the contact point on the
+// wall, vw the wall's velocity there (the drum turns at om about z). The shell is the inner
+// cylinder treated locally as a plane (R* = R of the particle). Updates the largest
+// excursion of a centre beyond the vessel (radially, axially).
+template <class Visit>
+[[gnu::always_inline]] inline void mill_shell_caps(const Vec3& x, double r, std::uint32_t mask, double R,
+                                                   double hl, double om, double& excursion, Visit&& visit) {
+  const double rxy2 = x.x * x.x + x.y * x.y;
+  if (rxy2 > (R - r) * (R - r) || (mask & (1u << kSlotShell))) {
+    const double rxy = std::sqrt(rxy2);
+    const double inv = rxy > 0 ? 1.0 / rxy : 0.0;
+    const Vec3 n{-x.x * inv, -x.y * inv, 0.0};
+    const Vec3 rc{x.x * inv * R, x.y * inv * R, x.z};
+    visit(kSlotShell, n, rxy + r - R, rc, Vec3{-om * rc.y, om * rc.x, 0.0});
+    const double exc = rxy - R;
+    if (exc > excursion) excursion = exc;
+  }
+  // End caps z = -L/2 and z = +L/2, rotating with the drum.
+  const Vec3 vcap{-om * x.y, om * x.x, 0.0};
+  if (x.z - r < -hl || (mask & (1u << kSlotCapLo)))
+    visit(kSlotCapLo, Vec3{0, 0, 1}, -hl - (x.z - r), Vec3{x.x, x.y, -hl}, vcap);
+  if (x.z + r > hl || (mask & (1u << kSlotCapHi)))
+    visit(kSlotCapHi, Vec3{0, 0, -1}, x.z + r - hl, Vec3{x.x, x.y, hl}, vcap);
+  const double ez = std::fabs(x.z) - hl;
+  if (ez > excursion) excursion = ez;
+}
+
+// The particles of [p0, p1) that may touch a wall of the mill: near the shell (R), a lifter's
+// tip circle (Rl) or an end cap (z = -hl, +hl), or touching a wall slot (wmask) — wall_forces'
+// tests, same expressions — written to cand in index order; returns their number. The tests
+// in a vectorised loop (flags), then a scalar pass compacts the flagged. Most of the bed is
+// in none: visiting every particle was a branchy pass.
+MILLSIM_CLONES int wall_candidates(int p0, int p1, const Vec3* __restrict pos,
+                                   const double* __restrict rad, const std::uint32_t* __restrict wmask,
+                                   double R, double Rl, double hl, int* __restrict cand) {
+  constexpr int kChunk = 256;
+  alignas(64) std::uint8_t flag[kChunk];
+  int nc = 0;
+  for (int ib = p0; ib < p1; ib += kChunk) {
+    const int m = std::min(p1 - ib, kChunk);
+    const double* __restrict px = &pos[ib].x;  // Vec3 = 3 doubles (vec3.hpp)
+    const double* __restrict rr = rad + ib;
+    const std::uint32_t* __restrict wm = wmask + ib;
+#pragma omp simd
+    for (int u = 0; u < m; ++u) {
+      const double x = px[3 * u], y = px[3 * u + 1], z = px[3 * u + 2];
+      const double r = rr[u];
+      const double rxy2 = x * x + y * y;
+      flag[u] = static_cast<std::uint8_t>((wm[u] != 0) | (rxy2 > (R - r) * (R - r)) |
+                                          (rxy2 > (Rl - r) * (Rl - r)) | (z - r < -hl) | (z + r > hl));
+    }
+    for (int u = m; u < (m + 7) / 8 * 8; ++u) flag[u] = 0;
+    // Compaction, 8 flags (bytes of 0 or 1) a word: most of the bed is near no wall, so most
+    // words are 0 and cost one load and one branch. (One flag at a time, the pass was half of
+    // the function: perf annotate on 30-3.) On a little-endian CPU flag u + b is bit 8 b of
+    // the word, so the lowest set bit, cleared in turn, gives the flags in index order.
+    for (int u = 0; u < m; u += 8) {
+      std::uint64_t word;
+      std::memcpy(&word, flag + u, 8);
+      if constexpr (std::endian::native == std::endian::little) {
+        while (word != 0) {
+          cand[nc++] = ib + u + (std::countr_zero(word) >> 3);
+          word &= word - 1;
+        }
+      } else if (word != 0) {
+        for (int b = 0; b < 8; ++b) {
+          cand[nc] = ib + u + b;
+          nc += flag[u + b];
+        }
+      }
+    }
+  }
+  return nc;
+}
+
+// The particle arrays the integration loops touch (run_steps).
+struct IntegArrays {
+  Vec3 *fr, *tr, *ve, *om, *po;
+  const Vec3* xr;
+  double* rl;
+  const double *ms, *im, *ii;
+};
+
+// Part A of a step for particle i (velocity Verlet: v += dt/2 F/m, w += dt/2 T/I, x += dt v),
+// its force slots zeroed for the step's sums; returns its squared displacement since the list
+// was built.
+[[gnu::always_inline]] inline double part_a(int i, double hdt, double dt, Vec3* __restrict fr,
+                                            Vec3* __restrict tr, Vec3* __restrict ve,
+                                            Vec3* __restrict om, Vec3* __restrict po,
+                                            const Vec3* __restrict xr, double* __restrict rl,
+                                            const double* __restrict im, const double* __restrict ii) {
+  ve[i] += (hdt * im[i]) * fr[i];
+  om[i] += (hdt * ii[i]) * tr[i];
+  po[i] += dt * ve[i];
+  const Vec3 d = po[i] - xr[i];
+  fr[i] = Vec3{};
+  tr[i] = Vec3{};
+  rl[i] = 0.0;
+  return dot(d, d);
+}
+
+// Part A of a step (run_steps) for particles [p0, p1); returns the largest squared
+// displacement since the list was built. A max is exact in any order, so for a finite state
+// the vectorised reduction gives the scalar loop's value (a NaN may be dropped or kept
+// depending on its lane; a non-finite state is stopped by the step chunk's guard,
+// find_fault, either way).
+MILLSIM_CLONES double kick_drift(int p0, int p1, double hdt, double dt, IntegArrays A) {
+  double maxd = 0;
+#pragma omp simd reduction(max : maxd)
+  for (int i = p0; i < p1; ++i)
+    maxd = std::max(maxd, part_a(i, hdt, dt, A.fr, A.tr, A.ve, A.om, A.po, A.xr, A.rl, A.im, A.ii));
+  return maxd;
+}
+
+// Part D's integration (run_steps) of particles [p0, p1), after the forces are complete:
+// gravity, the rolling resistance (Eq. 15, type A: a constant torque mu_r |F_n| R summed over
+// the contacts, opposing the particle's own rotation; none without contacts or rotation) and,
+// Mode >= 1, the second half kick, with the rolling dissipation at the full-step velocity
+// (exact ledger, contact.hpp) summed into *droll; Mode 2 also does the next step's part A for
+// the same particle (nothing lies between the two: one pass over the arrays instead of two)
+// and returns the largest squared displacement. Branch-free (selects), vectorised; the
+// trajectory has the bits of the scalar loops, the rolling ledger's sum is taken in the
+// vector reduction's order (round-off of a diagnostic, not of the motion).
+template <bool Rolling, int Mode>
+[[gnu::always_inline]] inline double part_d_impl(int p0, int p1, Vec3 g, double hdt, double dt,
+                                                 IntegArrays A, double* droll_out) {
+  Vec3* __restrict fr = A.fr;
+  Vec3* __restrict tr = A.tr;
+  Vec3* __restrict ve = A.ve;
+  Vec3* __restrict om = A.om;
+  Vec3* __restrict po = A.po;
+  const Vec3* __restrict xr = A.xr;
+  double* __restrict rl_ = A.rl;
+  const double* __restrict ms = A.ms;
+  const double* __restrict im = A.im;
+  const double* __restrict ii = A.ii;
+  double maxd = 0, droll = 0;
+#pragma omp simd reduction(max : maxd) reduction(+ : droll)
+  for (int i = p0; i < p1; ++i) {
+    fr[i] += ms[i] * g;
+    // Components as scalars (a Vec3 local in a simd loop is not vectorised); the same
+    // operations as Vec3's (vec3.hpp): wh = w (1/|w|), T -= rl wh.
+    double whx = 0, why = 0, whz = 0, rl = 0;
+    if constexpr (Rolling) {
+      rl = rl_[i];
+      const double wx = om[i].x, wy = om[i].y, wz = om[i].z;
+      const double wn = std::sqrt(wx * wx + wy * wy + wz * wz);  // norm
+      const bool on = (rl > 0) & (wn > 0);
+      const double iw = 1.0 / (on ? wn : 1.0);
+      whx = on ? wx * iw : 0.0;
+      why = on ? wy * iw : 0.0;
+      whz = on ? wz * iw : 0.0;
+      const double tx = tr[i].x, ty = tr[i].y, tz = tr[i].z;
+      tr[i].x = on ? tx - rl * whx : tx;
+      tr[i].y = on ? ty - rl * why : ty;
+      tr[i].z = on ? tz - rl * whz : tz;
+    }
+    if constexpr (Mode >= 1) {
+      ve[i] += (hdt * im[i]) * fr[i];
+      om[i] += (hdt * ii[i]) * tr[i];
+      if constexpr (Rolling) {
+        // rl dot(wh, w) dt
+        const double e = rl * (whx * om[i].x + why * om[i].y + whz * om[i].z) * dt;
+        droll += rl > 0 ? e : 0.0;
+      }
+    }
+    if constexpr (Mode == 2)
+      maxd = std::max(maxd, part_a(i, hdt, dt, fr, tr, ve, om, po, xr, rl_, im, ii));
+  }
+  *droll_out += droll;
+  return maxd;
+}
+// One function per (rolling, mode), each cloned (run_steps picks one per call of part D).
+#define MILLSIM_PART_D(name, rolling, mode)                                                     \
+  MILLSIM_CLONES double name(int p0, int p1, Vec3 g, double hdt, double dt, IntegArrays A,     \
+                             double* dr) {                                                     \
+    return part_d_impl<rolling, mode>(p0, p1, g, hdt, dt, A, dr);                              \
+  }
+MILLSIM_PART_D(part_d_r0, true, 0)
+MILLSIM_PART_D(part_d_r1, true, 1)
+MILLSIM_PART_D(part_d_r2, true, 2)
+MILLSIM_PART_D(part_d_n0, false, 0)
+MILLSIM_PART_D(part_d_n1, false, 1)
+MILLSIM_PART_D(part_d_n2, false, 2)
+#undef MILLSIM_PART_D
+#undef MILLSIM_CLONES
+
+#if MILLSIM_HAVE_X86_KERNELS
+// Part D, mode 2 (the step loop's common case), for 8 particles a block with AVX-512
+// intrinsics: the same operations on the same operands in the same order as part_d_impl
+// (no fused multiply-add), so the trajectory has the same bits. Why: the Vec3 arrays are
+// interleaved (x y z x y z ...), and the compiler's vectorisation of part_d_impl splits every
+// Vec3 load and store of a lane group into x, y and z vectors with two permutes per
+// component: about 90 permutes per 8 particles, the loop's bottleneck (perf annotate). Here
+// the component-wise operations (gravity, the kicks of the velocity, the drift, the
+// displacement) run on the interleaved registers as they are, with the per-particle factors
+// (mass, dt/2m) spread to the x y z lanes by one permute per register; only the spin and
+// torque (the rolling resistance needs |w| per particle) and the squared displacement are
+// split. Blocks start where the thread's part starts (a multiple of 8 particles: whole cache
+// lines) and the caller does the tail of fewer than 8 with part_d_impl. The rolling ledger's sum is taken per lane over the blocks
+// (round-off of a diagnostic, as part_d_impl's reduction).
+// GCC 12's intrinsics start some results from _mm512_undefined_pd (a self-initialised
+// variable), which -Wuninitialized reports at every inlined use: silenced for this block only.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+namespace avx512 {
+// Index vectors of the split (de-interleave) and merge of a block: a0 a1 a2 hold particles
+// 0-7 as x0 y0 z0 x1 y1 z1 ...; x = [a0 a1 a2][0 3 6 9 12 15 18 21], etc.
+struct Split {
+  __m512i i0x, i1x, i0y, i1y, i0z, i1z;  // two-source permutes: (a0, a1), then (t, a2)
+  __m512i m0a, m0b, m1a, m1b, m2a, m2b;  // merge: (x, y), then (t, z)
+  __m512i e0, e1, e2;                    // spread of a per-particle value to x y z lanes
+};
+__attribute__((target("avx512f"))) inline Split make_split() {
+  Split s;
+  s.i0x = _mm512_setr_epi64(0, 3, 6, 9, 12, 15, 0, 0);
+  s.i1x = _mm512_setr_epi64(0, 1, 2, 3, 4, 5, 10, 13);
+  s.i0y = _mm512_setr_epi64(1, 4, 7, 10, 13, 0, 0, 0);
+  s.i1y = _mm512_setr_epi64(0, 1, 2, 3, 4, 8, 11, 14);
+  s.i0z = _mm512_setr_epi64(2, 5, 8, 11, 14, 0, 0, 0);
+  s.i1z = _mm512_setr_epi64(0, 1, 2, 3, 4, 9, 12, 15);
+  // a0 = x0 y0 z0 x1 y1 z1 x2 y2; a1 = z2 x3 y3 z3 x4 y4 z4 x5; a2 = y5 z5 x6 y6 z6 x7 y7 z7
+  s.m0a = _mm512_setr_epi64(0, 8, 0, 1, 9, 0, 2, 10);  // x (0-7), y (8-15); z later
+  s.m0b = _mm512_setr_epi64(0, 1, 8, 3, 4, 9, 6, 7);   // t (0-7), z (8-15)
+  s.m1a = _mm512_setr_epi64(0, 3, 11, 0, 4, 12, 0, 5); // x, y
+  s.m1b = _mm512_setr_epi64(10, 1, 2, 11, 4, 5, 12, 7);
+  s.m2a = _mm512_setr_epi64(13, 0, 6, 14, 0, 7, 15, 0);
+  s.m2b = _mm512_setr_epi64(0, 13, 2, 3, 14, 5, 6, 15);
+  s.e0 = _mm512_setr_epi64(0, 0, 0, 1, 1, 1, 2, 2);
+  s.e1 = _mm512_setr_epi64(2, 3, 3, 3, 4, 4, 4, 5);
+  s.e2 = _mm512_setr_epi64(5, 5, 6, 6, 6, 7, 7, 7);
+  return s;
+}
+// A block of 8 Vec3 is read and written as 24 consecutive doubles.
+static_assert(sizeof(Vec3) == 3 * sizeof(double) && alignof(Vec3) == alignof(double));
+struct V3 { __m512d a0, a1, a2; };  // one block of a Vec3 array, interleaved
+struct S3 { __m512d x, y, z; };     // the same, split
+__attribute__((target("avx512f"))) inline V3 load3(const Vec3* p) {
+  const double* d = &p->x;
+  return {_mm512_loadu_pd(d), _mm512_loadu_pd(d + 8), _mm512_loadu_pd(d + 16)};
+}
+__attribute__((target("avx512f"))) inline void store3(Vec3* p, const V3& v) {
+  double* d = &p->x;
+  _mm512_storeu_pd(d, v.a0);
+  _mm512_storeu_pd(d + 8, v.a1);
+  _mm512_storeu_pd(d + 16, v.a2);
+}
+__attribute__((target("avx512f"))) inline S3 split(const Split& s, const V3& v) {
+  return {_mm512_permutex2var_pd(_mm512_permutex2var_pd(v.a0, s.i0x, v.a1), s.i1x, v.a2),
+          _mm512_permutex2var_pd(_mm512_permutex2var_pd(v.a0, s.i0y, v.a1), s.i1y, v.a2),
+          _mm512_permutex2var_pd(_mm512_permutex2var_pd(v.a0, s.i0z, v.a1), s.i1z, v.a2)};
+}
+__attribute__((target("avx512f"))) inline V3 merge(const Split& s, const S3& v) {
+  return {_mm512_permutex2var_pd(_mm512_permutex2var_pd(v.x, s.m0a, v.y), s.m0b, v.z),
+          _mm512_permutex2var_pd(_mm512_permutex2var_pd(v.x, s.m1a, v.y), s.m1b, v.z),
+          _mm512_permutex2var_pd(_mm512_permutex2var_pd(v.x, s.m2a, v.y), s.m2b, v.z)};
+}
+__attribute__((target("avx512f"))) inline V3 spread(const Split& s, __m512d v) {
+  return {_mm512_permutexvar_pd(s.e0, v), _mm512_permutexvar_pd(s.e1, v),
+          _mm512_permutexvar_pd(s.e2, v)};
+}
+// a + f * b, component-wise (f spread), as Vec3's a += f * b without a fused multiply-add.
+__attribute__((target("avx512f"))) inline V3 add_mul(const V3& a, const V3& f, const V3& b) {
+  return {_mm512_add_pd(a.a0, _mm512_mul_pd(b.a0, f.a0)), _mm512_add_pd(a.a1, _mm512_mul_pd(b.a1, f.a1)),
+          _mm512_add_pd(a.a2, _mm512_mul_pd(b.a2, f.a2))};
+}
+
+// Particles [b0, b1), b1 - b0 a multiple of 8, b0 a multiple of 8.
+template <bool Rolling>
+__attribute__((target("avx512f"))) double part_d2(int b0, int b1, Vec3 g, double hdt, double dt,
+                                                  IntegArrays A, double* droll_out) {
+  const Split s = make_split();
+  const __m512d zero = _mm512_setzero_pd(), one = _mm512_set1_pd(1.0);
+  const __m512d vh = _mm512_set1_pd(hdt), vdt = _mm512_set1_pd(dt);
+  // g at the x y z lanes of the three registers
+  const V3 G{_mm512_setr_pd(g.x, g.y, g.z, g.x, g.y, g.z, g.x, g.y),
+             _mm512_setr_pd(g.z, g.x, g.y, g.z, g.x, g.y, g.z, g.x),
+             _mm512_setr_pd(g.y, g.z, g.x, g.y, g.z, g.x, g.y, g.z)};
+  const V3 dtv{vdt, vdt, vdt};
+  __m512d maxd = zero, droll = zero;
+  for (int b = b0; b < b1; b += 8) {
+    // fr += ms g
+    V3 F = load3(A.fr + b);
+    const V3 M = spread(s, _mm512_loadu_pd(A.ms + b));
+    F = {_mm512_add_pd(F.a0, _mm512_mul_pd(G.a0, M.a0)), _mm512_add_pd(F.a1, _mm512_mul_pd(G.a1, M.a1)),
+         _mm512_add_pd(F.a2, _mm512_mul_pd(G.a2, M.a2))};
+    const __m512d him = _mm512_mul_pd(vh, _mm512_loadu_pd(A.im + b));  // hdt * im
+    const __m512d hii = _mm512_mul_pd(vh, _mm512_loadu_pd(A.ii + b));  // hdt * ii
+    const V3 HIM = spread(s, him);
+    // The spin and torque: split (rolling) or interleaved.
+    if constexpr (Rolling) {
+      S3 w = split(s, load3(A.om + b));
+      S3 tq = split(s, load3(A.tr + b));
+      const __m512d rl = _mm512_loadu_pd(A.rl + b);
+      const __m512d wn = _mm512_sqrt_pd(_mm512_add_pd(
+          _mm512_add_pd(_mm512_mul_pd(w.x, w.x), _mm512_mul_pd(w.y, w.y)), _mm512_mul_pd(w.z, w.z)));
+      const __mmask8 on = _mm512_cmp_pd_mask(rl, zero, _CMP_GT_OQ) & _mm512_cmp_pd_mask(wn, zero, _CMP_GT_OQ);
+      const __m512d iw = _mm512_div_pd(one, _mm512_mask_blend_pd(on, one, wn));
+      const __m512d whx = _mm512_maskz_mul_pd(on, w.x, iw);
+      const __m512d why = _mm512_maskz_mul_pd(on, w.y, iw);
+      const __m512d whz = _mm512_maskz_mul_pd(on, w.z, iw);
+      tq.x = _mm512_mask_sub_pd(tq.x, on, tq.x, _mm512_mul_pd(rl, whx));
+      tq.y = _mm512_mask_sub_pd(tq.y, on, tq.y, _mm512_mul_pd(rl, why));
+      tq.z = _mm512_mask_sub_pd(tq.z, on, tq.z, _mm512_mul_pd(rl, whz));
+      // the second half kick of the spin, the rolling ledger at the full-step spin
+      w.x = _mm512_add_pd(w.x, _mm512_mul_pd(hii, tq.x));
+      w.y = _mm512_add_pd(w.y, _mm512_mul_pd(hii, tq.y));
+      w.z = _mm512_add_pd(w.z, _mm512_mul_pd(hii, tq.z));
+      const __m512d dotw = _mm512_add_pd(
+          _mm512_add_pd(_mm512_mul_pd(whx, w.x), _mm512_mul_pd(why, w.y)), _mm512_mul_pd(whz, w.z));
+      const __m512d e = _mm512_mul_pd(_mm512_mul_pd(rl, dotw), vdt);
+      droll = _mm512_add_pd(droll, _mm512_maskz_mov_pd(_mm512_cmp_pd_mask(rl, zero, _CMP_GT_OQ), e));
+      // the next step's first half kick of the spin
+      w.x = _mm512_add_pd(w.x, _mm512_mul_pd(hii, tq.x));
+      w.y = _mm512_add_pd(w.y, _mm512_mul_pd(hii, tq.y));
+      w.z = _mm512_add_pd(w.z, _mm512_mul_pd(hii, tq.z));
+      store3(A.om + b, merge(s, w));
+    } else {
+      V3 w = load3(A.om + b);
+      const V3 tq = load3(A.tr + b);
+      const V3 HII = spread(s, hii);
+      w = add_mul(w, HII, tq);
+      w = add_mul(w, HII, tq);
+      store3(A.om + b, w);
+    }
+    // the velocity's second and (next step) first half kicks, the drift
+    V3 v = load3(A.ve + b);
+    v = add_mul(v, HIM, F);
+    v = add_mul(v, HIM, F);
+    store3(A.ve + b, v);
+    V3 x = load3(A.po + b);
+    x = add_mul(x, dtv, v);
+    store3(A.po + b, x);
+    // the squared displacement since the list was built
+    const V3 xr = load3(A.xr + b);
+    const S3 d = split(s, V3{_mm512_sub_pd(x.a0, xr.a0), _mm512_sub_pd(x.a1, xr.a1),
+                             _mm512_sub_pd(x.a2, xr.a2)});
+    const __m512d d2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(d.x, d.x), _mm512_mul_pd(d.y, d.y)),
+                                     _mm512_mul_pd(d.z, d.z));
+    maxd = _mm512_max_pd(d2, maxd);  // std::max(maxd, d2): a NaN d2 is dropped, as there
+    // the force slots zeroed for the next step's sums
+    store3(A.fr + b, V3{zero, zero, zero});
+    store3(A.tr + b, V3{zero, zero, zero});
+    _mm512_storeu_pd(A.rl + b, zero);
+  }
+  *droll_out += _mm512_reduce_add_pd(droll);
+  return _mm512_reduce_max_pd(maxd);
+}
+}  // namespace avx512
+
+// Part D, mode 2, for 4 particles a block with AVX2 intrinsics: avx512::part_d2 for CPUs with
+// AVX2 but not AVX-512 (AMD Zen 1-3, Intel Haswell to Alder Lake). The same operations on
+// the same operands in the same order as part_d_impl (no fused multiply-add), so the same
+// bits. The compiler's AVX2 clone of part_d_impl split every Vec3 load and store of 4
+// particles with permutes, about 120 shuffles a block (perf annotate on a Zen 3 VM: part_d_r2
+// 31 % of a 1-thread 30-3 step); here the component-wise operations stay on the interleaved
+// registers, the per-particle factors are spread to the x y z lanes by one vpermpd a
+// register, and only the spin and torque (rolling) and the displacement are split (6
+// shuffles a Vec3, 6 to merge). Blocks start where the thread's part starts; the caller does
+// the tail of fewer than 4 with part_d_impl.
+namespace avx2 {
+// A block of 4 Vec3, interleaved: a0 = x0 y0 z0 x1, a1 = y1 z1 x2 y2, a2 = z2 x3 y3 z3.
+struct V3 { __m256d a0, a1, a2; };
+struct S3 { __m256d x, y, z; };  // the same, split
+__attribute__((target("avx2"))) inline V3 load3(const Vec3* p) {
+  const double* d = &p->x;
+  return {_mm256_loadu_pd(d), _mm256_loadu_pd(d + 4), _mm256_loadu_pd(d + 8)};
+}
+__attribute__((target("avx2"))) inline void store3(Vec3* p, const V3& v) {
+  double* d = &p->x;
+  _mm256_storeu_pd(d, v.a0);
+  _mm256_storeu_pd(d + 4, v.a1);
+  _mm256_storeu_pd(d + 8, v.a2);
+}
+// De-interleave: by 128-bit halves m0 = [x0 y0 | x2 y2], m1 = [z0 x1 | z2 x3],
+// m2 = [y1 z1 | y3 z3], then one shufpd per component.
+__attribute__((target("avx2"))) inline S3 split(const V3& v) {
+  const __m256d m0 = _mm256_blend_pd(v.a0, v.a1, 0b1100);
+  const __m256d m1 = _mm256_permute2f128_pd(v.a0, v.a2, 0x21);
+  const __m256d m2 = _mm256_blend_pd(v.a1, v.a2, 0b1100);
+  return {_mm256_shuffle_pd(m0, m1, 0b1010), _mm256_shuffle_pd(m0, m2, 0b0101),
+          _mm256_shuffle_pd(m1, m2, 0b1010)};
+}
+// Its inverse.
+__attribute__((target("avx2"))) inline V3 merge(const S3& v) {
+  const __m256d m0 = _mm256_shuffle_pd(v.x, v.y, 0b0000);  // x0 y0 x2 y2
+  const __m256d m1 = _mm256_shuffle_pd(v.z, v.x, 0b1010);  // z0 x1 z2 x3
+  const __m256d m2 = _mm256_shuffle_pd(v.y, v.z, 0b1111);  // y1 z1 y3 z3
+  return {_mm256_permute2f128_pd(m0, m1, 0x20), _mm256_blend_pd(m2, m0, 0b1100),
+          _mm256_permute2f128_pd(m1, m2, 0x31)};
+}
+// A per-particle value v0..v3 at the x y z lanes of its particle.
+__attribute__((target("avx2"))) inline V3 spread(__m256d v) {
+  return {_mm256_permute4x64_pd(v, 0x40), _mm256_permute4x64_pd(v, 0xA5),
+          _mm256_permute4x64_pd(v, 0xFE)};
+}
+// a + f * b, component-wise (f spread), as Vec3's a += f * b without a fused multiply-add.
+__attribute__((target("avx2"))) inline V3 add_mul(const V3& a, const V3& f, const V3& b) {
+  return {_mm256_add_pd(a.a0, _mm256_mul_pd(b.a0, f.a0)), _mm256_add_pd(a.a1, _mm256_mul_pd(b.a1, f.a1)),
+          _mm256_add_pd(a.a2, _mm256_mul_pd(b.a2, f.a2))};
+}
+
+// Particles [b0, b1), b1 - b0 a multiple of 4.
+template <bool Rolling>
+__attribute__((target("avx2"))) double part_d2(int b0, int b1, Vec3 g, double hdt, double dt,
+                                               IntegArrays A, double* droll_out) {
+  const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0);
+  const __m256d vh = _mm256_set1_pd(hdt), vdt = _mm256_set1_pd(dt);
+  // g at the x y z lanes of the three registers
+  const V3 G{_mm256_setr_pd(g.x, g.y, g.z, g.x), _mm256_setr_pd(g.y, g.z, g.x, g.y),
+             _mm256_setr_pd(g.z, g.x, g.y, g.z)};
+  const V3 dtv{vdt, vdt, vdt};
+  __m256d maxd = zero, droll = zero;
+  for (int b = b0; b < b1; b += 4) {
+    // fr += ms g
+    V3 F = load3(A.fr + b);
+    const V3 M = spread(_mm256_loadu_pd(A.ms + b));
+    F = add_mul(F, M, G);
+    const __m256d him = _mm256_mul_pd(vh, _mm256_loadu_pd(A.im + b));  // hdt * im
+    const __m256d hii = _mm256_mul_pd(vh, _mm256_loadu_pd(A.ii + b));  // hdt * ii
+    const V3 HIM = spread(him);
+    // A block without rolling torque (no particle with contacts: rl = 0 in every lane) takes
+    // the path without rolling: there every lane is off, the torque is kept and the ledger
+    // adds +0, so the same bits, without the square root and the division of |w| (their
+    // latency was 0.15 s of a 0.25 s integration of 30-3, 10,000 steps, 1 thread; perf
+    // annotate: the stall on the division's result). Where the bed is dilute (30-3 at its
+    // steady state: 0.12 contacts a particle) most blocks are such; the particles are sorted
+    // by cell, so the blocks with contacts come in runs and the branch is mostly predicted.
+    bool torque_block = false;
+    if constexpr (Rolling)
+      torque_block = _mm256_movemask_pd(_mm256_cmp_pd(_mm256_loadu_pd(A.rl + b), zero, _CMP_GT_OQ)) != 0;
+    if (torque_block) {
+      S3 w = split(load3(A.om + b));
+      S3 tq = split(load3(A.tr + b));
+      const __m256d rl = _mm256_loadu_pd(A.rl + b);
+      const __m256d wn = _mm256_sqrt_pd(_mm256_add_pd(
+          _mm256_add_pd(_mm256_mul_pd(w.x, w.x), _mm256_mul_pd(w.y, w.y)), _mm256_mul_pd(w.z, w.z)));
+      const __m256d rlpos = _mm256_cmp_pd(rl, zero, _CMP_GT_OQ);
+      const __m256d on = _mm256_and_pd(rlpos, _mm256_cmp_pd(wn, zero, _CMP_GT_OQ));
+      const __m256d iw = _mm256_div_pd(one, _mm256_blendv_pd(one, wn, on));
+      // on ? w iw : +0 (the and keeps the product's bits or clears them to +0)
+      const __m256d whx = _mm256_and_pd(on, _mm256_mul_pd(w.x, iw));
+      const __m256d why = _mm256_and_pd(on, _mm256_mul_pd(w.y, iw));
+      const __m256d whz = _mm256_and_pd(on, _mm256_mul_pd(w.z, iw));
+      tq.x = _mm256_blendv_pd(tq.x, _mm256_sub_pd(tq.x, _mm256_mul_pd(rl, whx)), on);
+      tq.y = _mm256_blendv_pd(tq.y, _mm256_sub_pd(tq.y, _mm256_mul_pd(rl, why)), on);
+      tq.z = _mm256_blendv_pd(tq.z, _mm256_sub_pd(tq.z, _mm256_mul_pd(rl, whz)), on);
+      // the second half kick of the spin, the rolling ledger at the full-step spin
+      w.x = _mm256_add_pd(w.x, _mm256_mul_pd(hii, tq.x));
+      w.y = _mm256_add_pd(w.y, _mm256_mul_pd(hii, tq.y));
+      w.z = _mm256_add_pd(w.z, _mm256_mul_pd(hii, tq.z));
+      const __m256d dotw = _mm256_add_pd(
+          _mm256_add_pd(_mm256_mul_pd(whx, w.x), _mm256_mul_pd(why, w.y)), _mm256_mul_pd(whz, w.z));
+      const __m256d e = _mm256_mul_pd(_mm256_mul_pd(rl, dotw), vdt);
+      droll = _mm256_add_pd(droll, _mm256_and_pd(rlpos, e));
+      // the next step's first half kick of the spin
+      w.x = _mm256_add_pd(w.x, _mm256_mul_pd(hii, tq.x));
+      w.y = _mm256_add_pd(w.y, _mm256_mul_pd(hii, tq.y));
+      w.z = _mm256_add_pd(w.z, _mm256_mul_pd(hii, tq.z));
+      store3(A.om + b, merge(w));
+    } else {
+      V3 w = load3(A.om + b);
+      const V3 tq = load3(A.tr + b);
+      const V3 HII = spread(hii);
+      w = add_mul(w, HII, tq);
+      w = add_mul(w, HII, tq);
+      store3(A.om + b, w);
+    }
+    // the velocity's second and (next step) first half kicks, the drift
+    V3 v = load3(A.ve + b);
+    v = add_mul(v, HIM, F);
+    v = add_mul(v, HIM, F);
+    store3(A.ve + b, v);
+    V3 x = load3(A.po + b);
+    x = add_mul(x, dtv, v);
+    store3(A.po + b, x);
+    // the squared displacement since the list was built
+    const V3 xr = load3(A.xr + b);
+    const S3 d = split(V3{_mm256_sub_pd(x.a0, xr.a0), _mm256_sub_pd(x.a1, xr.a1), _mm256_sub_pd(x.a2, xr.a2)});
+    const __m256d d2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(d.x, d.x), _mm256_mul_pd(d.y, d.y)),
+                                     _mm256_mul_pd(d.z, d.z));
+    maxd = _mm256_max_pd(d2, maxd);  // std::max(maxd, d2): a NaN d2 is dropped, as there
+    // the force slots zeroed for the next step's sums
+    store3(A.fr + b, V3{zero, zero, zero});
+    store3(A.tr + b, V3{zero, zero, zero});
+    _mm256_storeu_pd(A.rl + b, zero);
+  }
+  alignas(32) double r[4], m[4];
+  _mm256_store_pd(r, droll);
+  _mm256_store_pd(m, maxd);
+  *droll_out += (r[0] + r[1]) + (r[2] + r[3]);
+  return std::max(std::max(m[0], m[1]), std::max(m[2], m[3]));
+}
+}  // namespace avx2
+
+// Write-intent prefetch of the lines of a particle's position, velocity and angular velocity
+// (PREFETCHW, where CPUID says the CPU has it: kHavePrefetchw). Used at the start of part D
+// for the particles another thread's pair loop has just read: their lines are shared with
+// that core, and the integration's stores to them wait for the other core's copy to be
+// invalidated (on this project's VM a write after a remote read cost 2.9-12 ns a line against
+// 0.7 ns, by the vCPUs' placement); requested here, the invalidations overlap with the walls
+// and the reduction instead of stalling the stores.
+// (An asm statement: the intrinsic, inlined into the generic caller, was dropped.)
+bool have_prefetchw() {
+  unsigned a = 0, b = 0, c = 0, d = 0;
+  return __get_cpuid(0x80000001u, &a, &b, &c, &d) != 0 && (c & (1u << 8)) != 0;  // ECX bit 8: PRFCHW
+}
+const bool kHavePrefetchw = have_prefetchw();
+inline void prefetch_for_write(const void* a, const void* b, const void* c) {
+  asm volatile("prefetchw %0" ::"m"(*static_cast<const char*>(a)));
+  asm volatile("prefetchw %0" ::"m"(*static_cast<const char*>(b)));
+  asm volatile("prefetchw %0" ::"m"(*static_cast<const char*>(c)));
+}
+#pragma GCC diagnostic pop
+#endif
+
+}  // namespace
+
+double Simulation::drum_speed(double t) const {
+  if (!scene_.mill.enabled || !rotating_ || t < t_rot0_) return 0.0;
+  const double ramp = scene_.mill.ramp_time;
+  if (ramp <= 0) return scene_.mill.speed;
+  return scene_.mill.speed * std::min(1.0, (t - t_rot0_) / ramp);
+}
+
+void Simulation::start_rotation(double t0) {
+  rotating_ = true;
+  t_rot0_ = t0;
+}
+
+// ---------------------------------------------------------------------------------------
+// Neighbour list.
+
+// 1. The rebuild's first pass, thread tid of T: the contacts in progress of its rows (its
+// pool, in list order; the whole list by thread 0 when the thread count changed since the
+// list was built), its pool emptied; the bounding box, finiteness and species of the slots
+// [N tid / T, N (tid + 1) / T).
+void Simulation::rebuild_scan(int tid) {
+  const int T = nthreads_;
+  const std::size_t N = pos_.size();
+  const bool logging = logs_contacts();
+  RbPart& R = rbp_[tid];
+  R.carried.clear();
+  const bool per_thread = row_split_.size() == static_cast<std::size_t>(T) + 1 &&
+                          pool_.size() == static_cast<std::size_t>(T);
+  // The records point into the pools, which are then swapped with old_pool_ (their buffers
+  // stay where they are): the history is copied once, in the refill (7.), from where it lies.
+  // (for_each_touching is the const walker; the pools are this object's, end_unmatched may
+  // update a record's history and log, hence the casts.)
+  auto keep = [&](std::size_t i, int k, const ContactHist& h, const LogHist* l) {
+    R.carried.push_back({id_[i], id_[nbr_[k]], const_cast<ContactHist*>(&h),
+                         logging ? const_cast<LogHist*>(l) : nullptr});
+  };
+  if (per_thread) {
+    for_each_touching(keep, static_cast<std::size_t>(tid), static_cast<std::size_t>(tid) + 1);
+    std::swap(pool_[tid], old_pool_[tid]);
+    pool_[tid].clear();
+  } else if (tid == 0) {
+    for_each_touching(keep);
+    if (old_pool_.size() < pool_.size()) old_pool_.resize(pool_.size());
+    for (std::size_t q = 0; q < pool_.size(); ++q) {
+      std::swap(pool_[q], old_pool_[q]);
+      pool_[q].clear();  // resized after the pass (rebuild_team)
+    }
+  }
+  const std::size_t s0 = N * tid / T, s1 = N * (tid + 1) / T;
+  R.present.assign(ns_, 0);
+  R.any = s1 > s0;
+  R.finite = true;
+  if (!R.any) return;
+  Vec3 lo = pos_[s0], hi = pos_[s0];
+  bool finite = true;  // std::min/max skip NaN: test the positions themselves
+  for (std::size_t i = s0; i < s1; ++i) {
+    lo.x = std::min(lo.x, pos_[i].x); lo.y = std::min(lo.y, pos_[i].y); lo.z = std::min(lo.z, pos_[i].z);
+    hi.x = std::max(hi.x, pos_[i].x); hi.y = std::max(hi.y, pos_[i].y); hi.z = std::max(hi.z, pos_[i].z);
+    finite &= std::isfinite(pos_[i].x + pos_[i].y + pos_[i].z);
+    R.present[spc_[i]] = 1;
+  }
+  R.lo = lo;
+  R.hi = hi;
+  R.finite = finite;
+}
+
+// 2. The cell grid over the particles' bounding box, cell size from the small particles, from
+// the threads' first passes (every thread computes the same). Radii are the species' (the
+// smallest, and the largest of those at most twice the smallest: the "small" particles).
+// False when the positions are not finite or run away (issue 6, dem/state.hpp: the grid
+// would be invalid).
+bool Simulation::rebuild_grid(Grid& g, Vec3& lo) const {
+  Vec3 hi{};
+  bool first = true, finite = true;
+  std::vector<std::uint8_t> present(ns_, 0);
+  for (const RbPart& R : rbp_) {
+    finite &= R.finite;
+    if (!R.any) continue;
+    for (int s = 0; s < ns_; ++s) present[s] |= R.present[s];
+    if (first) {
+      lo = R.lo;
+      hi = R.hi;
+      first = false;
+      continue;
+    }
+    lo.x = std::min(lo.x, R.lo.x); lo.y = std::min(lo.y, R.lo.y); lo.z = std::min(lo.z, R.lo.z);
+    hi.x = std::max(hi.x, R.hi.x); hi.y = std::max(hi.y, R.hi.y); hi.z = std::max(hi.z, R.hi.z);
+  }
+  double rmin = std::numeric_limits<double>::infinity();
+  for (int s = 0; s < ns_; ++s)
+    if (present[s]) rmin = std::min(rmin, scene_.species[s].radius);
+  const double rsplit = 2.0 * rmin * (1 + 1e-9);
+  double rsmall = 0;
+  for (int s = 0; s < ns_; ++s)
+    if (present[s] && scene_.species[s].radius <= rsplit) rsmall = std::max(rsmall, scene_.species[s].radius);
+  double h = 2.0 * rsmall + skin_;
+  const double lim = 1e8 * h;
+  if (!finite || !(hi.x - lo.x < lim && hi.y - lo.y < lim && hi.z - lo.z < lim)) return false;
+  const std::size_t N = pos_.size();
+  // The axes by extent, shortest first (ties in x, y, z order): the cell order runs fastest
+  // along the shortest and slowest along the longest. The particles are sorted by cell and the
+  // threads' parts are ranges of that order, so the parts meet across a plane normal to the
+  // longest extent — the smallest cross-section of a box-like bed (in a drum: across the
+  // diameter, not the axis; on 30-3 the reduction of the entries written across the threads
+  // took a quarter of the time) — and the slabs of one slow-axis cell are the thinnest
+  // (neighbours closest in index). Chosen at every rebuild from the current extents: a
+  // function of the state alone (the same run on any thread count, restarts included).
+  const double ext[3] = {hi.x - lo.x, hi.y - lo.y, hi.z - lo.z};
+  int ax[3] = {0, 1, 2};
+  std::stable_sort(ax, ax + 3, [&](int a, int b) { return ext[a] < ext[b]; });
+  int nx, ny, nz;
+  for (;;) {
+    nx = static_cast<int>(ext[ax[0]] / h) + 1;
+    ny = static_cast<int>(ext[ax[1]] / h) + 1;
+    nz = static_cast<int>(ext[ax[2]] / h) + 1;
+    if (static_cast<double>(nx) * ny * nz <= std::max<double>(4096.0, 8.0 * N)) break;
+    h *= 1.25;
+  }
+  g = Grid{h, rsplit, rsmall, nx, ny, nz, {ax[0], ax[1], ax[2]}};
+  return true;
+}
+
+// The guard's list (runaway or non-finite positions): the current list kept if its shape fits,
+// else an empty one; the guard of the step chunk (find_fault, called by run_mill) stops the
+// run at the chunk's end. One thread.
+void Simulation::rebuild_runaway() {
+  const std::size_t N = pos_.size();
+  runaway_ = true;
+  if (row_.size() != N + 1 || row_split_.size() != static_cast<std::size_t>(nthreads_) + 1) {
+    row_.assign(N + 1, 0);
+    nbr_.clear();
+    hidx_.clear();
+    equal_partition();
+    build_foreign();
+  }
+  xref_ = pos_;
+  list_valid_ = true;
+}
+
+namespace {
+// The work estimate of the partitions (6, below): per list entry, touching contact, row,
+// entry whose j another thread owns, particle, touching wall contact. kRemoteCost was 30,
+// set when the threads met across the drum's axis; since they meet across its diameter
+// (f0fb7ef) and the writer zeroes its buffer slots (fb214b2) an entry across the threads
+// costs less: alternated block by block in one process (so the threads keep their vCPUs),
+// 2 threads, 10,000 steps, 4 rounds, 30-3 gave 62.4 / 81.7 / 82.8 / 83.5 M for 30 / 15 / 8 /
+// 4 from the benchmark's steady state and 105.6 / 110.3 / 111.0 / 109.7 M from another; 5-3
+// (3000 steps, 3 rounds) 35.6 / 34.9 / 34.4 / 33.9 M and 30.9 / 31.1 / 30.4 / 29.5 M. 15 keeps
+// 30-3's gain and costs 5-3 at most 2 % (docs/performance-history.md).
+constexpr double kEntryCost = 1, kContactCost = 20, kRowCost = 4, kRemoteCost = 15, kParticleCost = 4,
+                 kWallCost = 20;
+}  // namespace
+
+// 3. Re-sort particles by cell (stable: deterministic): the order from the cells of every
+// particle (cell_of_, by the team); the offsets of the threads' contacts in progress in
+// carried_ (each thread points to its own in the permute stage), the buffers of the permute
+// and the large particles. One thread.
+void Simulation::rebuild_order(const Grid& g) {
+  const std::size_t N = pos_.size();
+  const bool logging = logs_contacts();
+  const int ncell = g.nx * g.ny * g.nz;
+  cell_start_.assign(ncell + 1, 0);
+  for (std::size_t i = 0; i < N; ++i) ++cell_start_[cell_of_[i] + 1];
+  for (int c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
+  order_.resize(N);
+  {
+    std::vector<std::int32_t>& fill = carried_start_;  // scratch
+    fill.assign(cell_start_.begin(), cell_start_.end() - 1);
+    for (std::size_t i = 0; i < N; ++i) order_[fill[cell_of_[i]]++] = static_cast<std::int32_t>(i);
+  }
+  std::size_t nc = 0;
+  for (RbPart& R : rbp_) {
+    R.offset = nc;
+    nc += R.carried.size();
+  }
+  carried_.resize(nc);  // pointers to the threads' records (each thread fills its own)
+  for (auto* v : {&pos_s_, &vel_s_, &omg_s_, &frc_s_, &trq_s_}) v->resize(N);
+  for (auto* v : {&spc_s_, &id_s_, &cell_s_}) v->resize(N);
+  if (nslots_ > 0) {
+    scratch_h_.resize(N * static_cast<std::size_t>(nslots_));
+    scratch_l_.resize(logging ? N * static_cast<std::size_t>(nslots_) : 0);
+    scratch_m_.resize(N);
+  }
+  row_.resize(N + 1);
+  if (nthreads_ > 1) pcost_.resize(N);
+  if (tnbr_.size() != static_cast<std::size_t>(nthreads_)) tnbr_.resize(nthreads_);
+  tbase_.resize(nthreads_);
+  // The grid and the large particles (indices in the new order), for the list build of every
+  // thread.
+  grid_ = g;
+  large_.clear();
+  for (std::size_t k = 0; k < N; ++k)
+    if (rad_[order_[k]] > g.rsplit) large_.push_back(static_cast<std::int32_t>(k));
+}
+
+void Simulation::rebuild_permute(int k0, int k1) {
+  // 3 (cont.). New slots [k0, k1) of every particle array from their old slots order_[k]
+  // into the second buffers (swapped in afterwards); the species constants in place
+  // (set_species_constants; nothing reads them during the permute).
+  // Run by every thread on its own range, so each thread writes (and finds in its cache) the
+  // particles it is about to own: the partition follows the list order closely.
+  const bool logging = logs_contacts();
+  const std::size_t ns = static_cast<std::size_t>(nslots_);
+  const bool costs = nthreads_ > 1;  // the particle costs of the partition (6a)
+  for (int k = k0; k < k1; ++k) {
+    const std::size_t src = static_cast<std::size_t>(order_[k]);
+    pos_s_[k] = pos_[src];
+    vel_s_[k] = vel_[src];
+    omg_s_[k] = omg_[src];
+    frc_s_[k] = frc_[src];
+    trq_s_[k] = trq_[src];
+    const int sp = spc_[src];
+    spc_s_[k] = sp;
+    id_s_[k] = id_[src];
+    cell_s_[k] = cell_of_[src];
+    set_species_constants(static_cast<std::size_t>(k), sp);
+    const std::uint32_t mask = ns > 0 ? wmask_[src] : 0u;
+    if (costs) pcost_[k] = kParticleCost + kWallCost * (mask ? std::popcount(mask) : 0);
+    if (ns > 0) {
+      // Wall history: only the touching slots (mask bits) carry data, and only they are
+      // copied (the mask is the record of which slots touch: whist_'s comment). Writing
+      // touching = 0 into the others had cost a third of the permute on 30-3: three cache
+      // lines a particle, in a buffer larger than L2.
+      scratch_m_[k] = mask;
+      for (std::uint32_t b = mask; b != 0; b &= b - 1) {
+        const std::size_t q = static_cast<std::size_t>(std::countr_zero(b));
+        scratch_h_[k * ns + q] = whist_[src * ns + q];
+        if (logging) scratch_l_[k * ns + q] = wlog_[src * ns + q];
+      }
+    }
+  }
+}
+
+void Simulation::swap_permuted() {
+  const bool logging = logs_contacts();
+  pos_.swap(pos_s_);
+  vel_.swap(vel_s_);
+  omg_.swap(omg_s_);
+  frc_.swap(frc_s_);
+  trq_.swap(trq_s_);
+  spc_.swap(spc_s_);
+  id_.swap(id_s_);
+  cell_of_.swap(cell_s_);
+  if (nslots_ > 0) {
+    whist_.swap(scratch_h_);
+    wmask_.swap(scratch_m_);
+    if (logging) wlog_.swap(scratch_l_);
+  }
+}
+
+void Simulation::build_rows(int i0, int i1, std::vector<std::int32_t>& out) {
+  // 4. Half list of rows [i0, i1); row_[i] = offset in out (made global by the caller).
+  // Small-small pairs: own cell (j > i) + 13 forward cells (all j > i). Pairs with a large
+  // particle: in the large particle's row, from a wider cell range; large-large pairs by
+  // brute force. The particles are sorted by cell, grid axis x fastest (x y z: the grid's
+  // axes, physical axes Grid::ax), so the cells x-1 .. x+1 of one (y, z) are one run of
+  // particle indices: the 13 forward cells are 5 runs (own cell's j > i
+  // with x+1; the three x-neighbours of (y+1, z), (y-1, z+1), (y, z+1), (y+1, z+1)), taken in
+  // the order of the cells, and each run is tested in a branch-free loop (as a branch, the
+  // distance test was mispredicted on a large share of the candidates).
+  const Grid& g = grid_;
+  const int nx = g.nx, ny = g.ny, nz = g.nz;
+  const double h = g.h, rsplit = g.rsplit, rsmall = g.rsmall;
+  const double sk = skin_;
+  const Vec3* __restrict px = pos_.data();
+  const double* __restrict pr = rad_.data();
+  const std::int32_t* cs = cell_start_.data();
+  std::size_t n = 0;  // entries written to out
+  // Row i's candidates j in [j0, j1): kept when the spheres with the skin overlap and (small
+  // only) j is not large.
+  auto run = [&](const Vec3& xi, double ri, int j0, int j1, bool small_only) {
+    if (j1 <= j0) return;
+    if (out.size() < n + static_cast<std::size_t>(j1 - j0))
+      out.resize(std::max(2 * out.size(), n + static_cast<std::size_t>(j1 - j0) + 4096));
+    std::int32_t* __restrict o = out.data();
+    for (int j = j0; j < j1; ++j) {
+      const Vec3 d = xi - px[j];
+      const double s = ri + pr[j] + sk;
+      const bool keep = (dot(d, d) < s * s) & (!small_only | !(pr[j] > rsplit));
+      o[n] = j;
+      n += static_cast<std::size_t>(keep);
+    }
+  };
+  for (int i = i0; i < i1; ++i) {
+    row_[i] = static_cast<std::int32_t>(n);
+    const Vec3 xi = px[i];
+    const double ri = pr[i];
+    const int c = cell_of_[i];
+    const int cx = c % nx, cy = (c / nx) % ny, cz = c / (nx * ny);
+    const int xlo = std::max(0, cx - 1), xhi = std::min(nx - 1, cx + 1);
+    if (!(ri > rsplit)) {
+      run(xi, ri, i + 1, cs[c + 1 + (cx + 1 < nx ? 1 : 0)], true);
+      static const int dyz[4][2] = {{1, 0}, {-1, 1}, {0, 1}, {1, 1}};
+      for (const auto& o : dyz) {
+        const int y = cy + o[0], z = cz + o[1];
+        if (y < 0 || y >= ny || z >= nz) continue;
+        const int base = (z * ny + y) * nx;
+        run(xi, ri, cs[base + xlo], cs[base + xhi + 1], true);
+      }
+    } else {
+      const int reach = static_cast<int>(std::ceil((ri + rsmall + sk) / h));
+      const int rxlo = std::max(0, cx - reach), rxhi = std::min(nx - 1, cx + reach);
+      for (int z = std::max(0, cz - reach); z <= std::min(nz - 1, cz + reach); ++z)
+        for (int y = std::max(0, cy - reach); y <= std::min(ny - 1, cy + reach); ++y) {
+          const int base = (z * ny + y) * nx;
+          run(xi, ri, cs[base + rxlo], cs[base + rxhi + 1], true);
+        }
+      for (const int j : large_)
+        if (j > i) run(xi, ri, j, j + 1, false);
+    }
+  }
+  out.resize(n);
+}
+
+namespace {
+// One thread's barrier of a team (the step region's, or the rebuild's own): SpinBarrier, or
+// OpenMP's with OMP_WAIT_POLICY=passive (the same choice for every thread); one thread: none.
+// One object per thread (it holds the thread's sense).
+struct TeamBarrier {
+  SpinBarrier& bar;
+  int team;
+  bool passive;
+  int sense;
+  void operator()() {
+    if (team < 2) return;
+    if (passive) {
+#pragma omp barrier
+    } else {
+      bar.wait(team, sense);
+    }
+  }
+};
+}  // namespace
+
+void Simulation::rebuild() {
+  // Outside a parallel region (start of a region of steps): a team of its own.
+#pragma omp parallel num_threads(nthreads_)
+  {
+    TeamBarrier barrier{bar_, nthreads_, passive_wait_, bar_.sense()};
+    rebuild_team(omp_get_thread_num(), barrier);
+  }
+}
+
+// Rebuild by the whole team (every thread calls it, with the team's barrier). Serial parts
+// (thread 0): the counting sort of the cells, the list offsets, the partitions' splits;
+// everything else by every thread on a contiguous range: the first pass over the contacts and
+// positions, the cells, the permute, the list build, the matching of the contacts in progress
+// and the row costs, the foreign lists and the refill of the history pools. The list is the
+// concatenation of the threads' ranges in order, i.e. the same list as one thread builds: the
+// result does not depend on the number of threads that rebuilt it. Returns with thread 0
+// possibly still ending the unmatched contacts: the caller's next barrier orders it.
+template <class B>
+void Simulation::rebuild_team(int tid, B& barrier) {
+  const int T = nthreads_;
+  const bool logging = logs_contacts();
+  const std::size_t N = pos_.size();
+  if (tid == 0) {
+    if (t_rebuild_ < t_) t_rebuild_ = t_;
+    ++rebuilds_;
+    cell_of_.resize(N);
+  }
+  rebuild_scan(tid);  // 1.
+  barrier();
+  if (tid == 0) pool_.resize(T);  // the pools of the new partition (read again in 7)
+  if (N == 0) {
+    if (tid == 0) {
+      carried_.clear();
+      row_.assign(1, 0);
+      nbr_.clear();
+      hidx_.clear();
+      row_split_.assign(nthreads_ + 1, 0);
+      part_split_.assign(nthreads_ + 1, 0);
+      list_valid_ = true;
+    }
+    barrier();
+    return;
+  }
+  // 2. The grid (every thread the same), the cell of each of this thread's slots.
+  Grid g;
+  Vec3 lo;
+  if (!rebuild_grid(g, lo)) {
+    if (tid == 0) {
+      carried_.clear();  // not matched: the list is kept or emptied
+      rebuild_runaway();
+    }
+    barrier();
+    return;
+  }
+  // Every parallel stage takes rows / slots [N t / T, N (t+1) / T) (close to the partition
+  // that comes out of 6).
+  const int i0 = static_cast<int>(N * tid / T), i1 = static_cast<int>(N * (tid + 1) / T);
+  {
+    const double h = g.h;
+    const int nx = g.nx, ny = g.ny;
+    auto cell_coord = [&](double v, double o) { return static_cast<int>((v - o) / h); };
+    auto comp = [](const Vec3& v, int a) { return a == 0 ? v.x : a == 1 ? v.y : v.z; };
+    const int a0 = g.ax[0], a1 = g.ax[1], a2 = g.ax[2];
+    const double o0 = comp(lo, a0), o1 = comp(lo, a1), o2 = comp(lo, a2);
+    for (int i = i0; i < i1; ++i)
+      cell_of_[i] = (cell_coord(comp(pos_[i], a2), o2) * ny + cell_coord(comp(pos_[i], a1), o1)) * nx +
+                    cell_coord(comp(pos_[i], a0), o0);
+  }
+  barrier();
+  if (tid == 0) rebuild_order(g);  // 3.
+  barrier();
+  rebuild_permute(i0, i1);
+  {
+    RbPart& R = rbp_[tid];
+    for (std::size_t u = 0; u < R.carried.size(); ++u) carried_[R.offset + u] = &R.carried[u];
+  }
+  barrier();
+  if (tid == 0) {
+    swap_permuted();
+    partition_particles();  // 6a (the particle split: for the row costs of 5)
+  }
+  barrier();
+  // 4. The list, rows [i0, i1) by thread t, into its own buffer.
+  build_rows(i0, i1, tnbr_[tid]);
+  barrier();
+  if (tid == 0) {
+    std::size_t M = 0;
+    for (int q = 0; q < T; ++q) {
+      tbase_[q] = static_cast<std::int32_t>(M);
+      M += tnbr_[q].size();
+    }
+    nbr_.resize(M);
+    row_[N] = static_cast<std::int32_t>(M);
+    cidx_.resize(M);  // each thread sets its rows' entries (below)
+    // Contacts in progress bucketed by the smaller id (for the matching below).
+    if (!carried_.empty()) {
+      std::vector<std::int32_t>& cs = carried_start_;
+      cs.assign(N + 1, 0);
+      for (const Carried* c : carried_) ++cs[std::min(c->id_a, c->id_b) + 1];
+      for (std::size_t i = 0; i < N; ++i) cs[i + 1] += cs[i];
+      carried_slot_.resize(carried_.size());
+      scratch_i_.assign(cs.begin(), cs.end() - 1);
+      for (std::size_t k = 0; k < carried_.size(); ++k)
+        carried_slot_[scratch_i_[std::min(carried_[k]->id_a, carried_[k]->id_b)]++] = static_cast<std::int32_t>(k);
+    }
+  }
+  barrier();
+  {
+    // The thread's rows into the global list; 5. match the contacts in progress to their
+    // new list entries: cidx_[k] = index in carried_, or -1; 6b. the rows' costs.
+    const std::int32_t base = tbase_[tid];
+    std::copy(tnbr_[tid].begin(), tnbr_[tid].end(), nbr_.begin() + base);
+    std::fill(cidx_.begin() + base, cidx_.begin() + base + static_cast<std::ptrdiff_t>(tnbr_[tid].size()), -1);
+    for (int i = i0; i < i1; ++i) row_[i] += base;
+    const bool matching = !carried_.empty(), costs = T > 1;
+    const std::vector<std::int32_t>& cs = carried_start_;
+    for (int i = i0; i < i1; ++i) {
+      const int k1 = i + 1 < i1 ? row_[i + 1] : base + static_cast<int>(tnbr_[tid].size());
+      int lo_p = 0, hi_p = 0;  // the particle range of row i's owner
+      double c = 0;
+      if (costs) {
+        const auto o = std::upper_bound(part_split_.begin() + 1, part_split_.end(), i);
+        hi_p = *o;
+        lo_p = *(o - 1);
+        c = kRowCost + kEntryCost * (k1 - row_[i]);
+      }
+      for (int k = row_[i]; k < k1; ++k) {
+        if (matching) {
+          const int a = id_[i], b = id_[nbr_[k]];
+          const int l = std::min(a, b), u = std::max(a, b);
+          for (int q = cs[l]; q < cs[l + 1]; ++q) {
+            const Carried& cc = *carried_[carried_slot_[q]];
+            if (std::max(cc.id_a, cc.id_b) != u) continue;
+            cidx_[k] = carried_slot_[q];
+            break;
+          }
+        }
+        if (costs) {
+          c += cidx_[k] >= 0 ? kContactCost : 0.0;
+          c += (nbr_[k] < lo_p || nbr_[k] >= hi_p) ? kRemoteCost : 0.0;
+        }
+      }
+      if (costs) row_cost_[i] = c;
+    }
+  }
+  barrier();
+  if (tid == 0) {
+    partition_rows();  // 6c.
+    hidx_.resize(nbr_.size());
+  }
+  barrier();
+  // 7. Carry the history of the matched contacts into the pools of the new partition, in
+  // list order (slot q of thread t's pool: its q-th touching entry). Thread t fills its own
+  // (and marks its other entries not touching); with it, its foreign list (the other threads'
+  // particles its rows write to: build_foreign_of).
+  {
+    HistPool& P = pool_[tid];
+    if (T > 1) foreign_begin(tid);
+    for (int i = row_split_[tid]; i < row_split_[tid + 1]; ++i) {
+      if (T > 1) foreign_add(tid, i);
+      for (int k = row_[i]; k < row_[i + 1]; ++k) {
+        if (T > 1) foreign_add(tid, nbr_[k]);
+        hidx_[k] = -1;
+        if (cidx_[k] < 0) continue;
+        Carried& c = *carried_[cidx_[k]];
+        ContactHist hh = *c.h;
+        if (c.id_a != id_[i]) {  // orientation flipped: vectors are "on a"
+          hh.spring = -hh.spring;
+          hh.ftd_prev = -hh.ftd_prev;
+          hh.fts_prev = -hh.fts_prev;
+          hh.f_prev = -hh.f_prev;
+        }
+        hidx_[k] = static_cast<std::int32_t>(P.h.size());
+        P.h.push_back(hh);
+        if (logging) P.l.push_back(c.l ? *c.l : LogHist{});
+        c.id_a = -1;  // matched
+      }
+    }
+    if (T > 1) foreign_end(tid);
+    // Room for the contacts that start before the next rebuild (no allocation in the loop in
+    // the steady state: capacity is kept across rebuilds).
+    const std::size_t want = P.h.size() + P.h.size() / 4 + 64;
+    P.h.reserve(want);
+    if (logging) P.l.reserve(want);
+    P.free.reserve(want);
+  }
+  // Reference positions of the displacement test, for this thread's particles.
+  std::copy(pos_.begin() + part_split_[tid], pos_.begin() + part_split_[tid + 1], xref_.begin() + part_split_[tid]);
+  barrier();
+  if (T > 1) {  // the particles the rows of two or more threads write to (every fseen_ is set)
+    foreign_mark_shared(part_split_[tid], part_split_[tid + 1]);
+    barrier();
+    foreign_split(tid);  // (the step's barrier after the rebuild: before the pair loop)
+  }
+  if (tid == 0) {
+    if (!carried_.empty()) end_unmatched(logging);
+    list_valid_ = true;
+  }
+}
+
+void Simulation::end_unmatched(bool logging) {
+  // A contact whose pair left the list (it separated by more than the skin within one
+  // step): end it here, as the pair loop would have.
+  const std::size_t N = pos_.size();
+  bool unmatched = false;
+  for (const Carried* c : carried_) unmatched |= c->id_a >= 0;
+  if (!unmatched) return;
+  std::vector<std::int32_t> where(N);
+  for (std::size_t i = 0; i < N; ++i) where[id_[i]] = static_cast<std::int32_t>(i);
+  for (Carried* cp : carried_) {
+    Carried& c = *cp;
+    if (c.id_a < 0) continue;
+    const std::size_t i = where[c.id_a], j = where[c.id_b];
+    const Vec3 d = pos_[i] - pos_[j];
+    const Vec3 n = d * (1.0 / norm(d));
+    const Vec3 vrel = (vel_[i] - vel_[j]) - cross(rad_[i] * omg_[i] + rad_[j] * omg_[j], n);
+    EnergyAcc& acc = racc_;
+    LogHist none{};
+    LogHist& l = c.l ? *c.l : none;
+    ContactHist& h = *c.h;
+    with_law(scene_.normal_law, [&](auto law) {
+      using L = decltype(law);
+      if (scene_.effects.tangential) {
+        if (logging) end_contact<Flags<true, false, true, false, L>>(n, vrel, dt_, h, &l, acc);
+        else end_contact<Flags<true, false, false, false, L>>(n, vrel, dt_, h, nullptr, acc);
+      } else {
+        if (logging) end_contact<Flags<false, false, true, false, L>>(n, vrel, dt_, h, &l, acc);
+        else end_contact<Flags<false, false, false, false, L>>(n, vrel, dt_, h, nullptr, acc);
+      }
+    });
+    const PairParams& p = pp_[spc_[i] * ns_ + spc_[j]];
+    if (logging && p.log_type >= 0) {
+      tev_[0].push_back({l.t_start, t_rebuild_, l.ed_n, l.ed_t, l.e_coll, l.f_peak,
+                         l.d_peak, c.id_a, c.id_b, static_cast<std::int16_t>(spc_[i]),
+                         static_cast<std::int16_t>(spc_[j]), static_cast<std::int16_t>(p.log_type)});
+      tkey_[0].push_back(kKeyRebuild | tkey_[0].size());
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// Forces.
+
+template <class F>
+void Simulation::pair_forces(int tid, double t) {
+  // Forces on the particles this thread owns (part_split_) go straight into the particle
+  // arrays; those on another thread's particles into this thread's buffer (fbuf_), whose
+  // entries (foreign_) the owner adds in part D. A particle's cache lines are then written by
+  // one core only (thread 0 writing other threads' particles made their lines move between
+  // the cores every step), and no whole buffer is swept (one thread: everything direct).
+  // A particle that other threads' rows write to as well (shared_) gets each contribution
+  // logged instead (log_to), for its owner to replay in thread order: every particle's force
+  // is then its contributions summed in list order, as one thread sums them.
+  //
+  // Three stages per batch of up to kBatch candidate entries, taken across rows:
+  //  (1) per chunk of a row's list entries, a branch-free pass computes every distance and
+  //      keeps the entries that touch or have history (as a branch, the touching test was
+  //      mispredicted on a large share of the entries);
+  //  (2) the touching candidates' inputs are gathered into arrays (Soa) and the Hertz–Mindlin
+  //      step (contact_step: eval_contact's Eqs. 8, 12, 18) is computed for all of them in
+  //      branch-free loops the compiler vectorises: the contacts are independent, so the
+  //      chained square roots and divisions of one contact overlap with those of the others;
+  //  (3) the results are applied in list order: history, energies, forces, impact log,
+  //      ends of contacts. Every quantity is computed with the same operations in the same
+  //      order as eval_contact, and every sum is made in list order, so the results are
+  //      bit-identical to one contact at a time (and agree with a brute-force loop over
+  //      eval_contact to round-off: tests/dem/test_kernel.cpp).
+  const bool direct = nthreads_ == 1;
+  Vec3* const fo = frc_.data();  // own particles: straight into the arrays
+  Vec3* const to = trq_.data();
+  double* const ro = roll_.data();
+  Vec3* const ff = direct ? fo : fbuf_[tid].data();  // another thread's: into the buffer
+  Vec3* const tf = direct ? to : tbuf_[tid].data();
+  double* const rf = direct ? ro : rbuf_[tid].data();
+  const unsigned p0 = static_cast<unsigned>(part_split_[tid]);
+  const unsigned pn = static_cast<unsigned>(part_split_[tid + 1]) - p0;
+  auto own = [&](int j) { return static_cast<unsigned>(j) - p0 < pn; };
+  // A particle that other threads' rows write to as well: its contributions are logged for
+  // its owner (shared_, flog_; never with one thread).
+  const std::uint8_t* const shared = direct ? nullptr : shared_.data();
+  FLogBuf* const logs = direct ? nullptr : &flog_[static_cast<std::size_t>(tid) * nthreads_];
+  auto log_to = [&](int j, const Vec3& f, const Vec3& tq, double r) __attribute__((noinline)) {
+    int q = 0;
+    while (j >= part_split_[q + 1]) ++q;
+    logs[q].push_back(FLog{j, f, tq, r});
+  };
+  // The energies of the rows of block b (kBlock rows) go to pacc_[b]: the block's sum is made
+  // in list order by one thread.
+  BlockAcc ba{pacc_.data(), kBlockShift};
+  EnergyAcc& acc = ba.acc;
+
+  const Vec3* x = pos_.data();
+  const Vec3* v = vel_.data();
+  const Vec3* w = omg_.data();
+  const double* rad = rad_.data();
+  const std::int32_t* sp = spc_.data();
+  const std::int32_t* nb = nbr_.data();
+  std::int32_t* hx = hidx_.data();
+  HistPool& P = pool_[tid];
+  const double dt = dt_;
+  const int r0 = row_split_[tid], r1 = row_split_[tid + 1];
+  KeyBuf& keys = tkey_[tid];
+  if (!direct) {
+    for (int q = 0; q < nthreads_; ++q) logs[q].clear();
+    // This thread's buffer slots (the other threads' particles its rows write to) are zeroed
+    // here by their writer, not by their owner after it has read them in part D: the owner
+    // then only reads the lines (one transfer between the cores), where reading and then
+    // zeroing took them over and this thread's first write took them back (three). Part D of
+    // the last step is done (the barrier before this phase).
+    const std::int32_t* fl = foreign_[tid].data();
+    for (int q = 0; q < nthreads_; ++q) {
+      if (q == tid) continue;
+      for (int e = fsplit_[tid][q]; e < fsplit_[tid][q + 1]; ++e) {
+        const int j = fl[e];
+        ff[j] = Vec3{};
+        if constexpr (F::tangential) tf[j] = Vec3{};
+        if constexpr (F::rolling) rf[j] = 0.0;
+      }
+    }
+  }
+  constexpr int kChunk = 64;
+  // Candidates of the batch (list entry, row, squared distance), in list order.
+  std::int32_t ck[kBatch], ci[kBatch];
+  double cr2[kBatch];
+  int nc = 0;
+  Soa S;
+  std::int32_t first[kBatch];
+  const PairParams* pm[kBatch];  // the touching contacts' pair parameters (looked up once, in the gather)
+  // The open row (its sums go to the buffers when the next row with candidates begins, or at
+  // the end: rows without candidates add nothing).
+  // process() works on a local copy (registers; a captured reference is memory, a
+  // store-to-load chain per contact) and writes it back.
+  struct RowAcc {
+    int cur = -1;
+    Vec3 fi{}, ti{};
+    double rolli = 0;
+  } row;
+  auto flush_row = [&](RowAcc& r) {
+    if (r.cur < 0) return;
+    if (!direct && shared[r.cur]) [[unlikely]] {
+      log_to(r.cur, r.fi, r.ti, r.rolli);
+    } else {
+      const bool o = own(r.cur);
+      (o ? fo : ff)[r.cur] += r.fi;
+      if constexpr (F::tangential) (o ? to : tf)[r.cur] += r.ti;
+      if constexpr (F::rolling) (o ? ro : rf)[r.cur] += r.rolli;
+    }
+    r.fi = Vec3{};
+    r.ti = Vec3{};
+    r.rolli = 0;
+  };
+  auto process = [&]() {
+    // The captures in locals (registers: through the closure they were reloaded after every
+    // store that might alias them); the pools' data re-read after an acquire (it may grow).
+    const Vec3* __restrict const lx = x;
+    const Vec3* __restrict const lv = v;
+    const Vec3* __restrict const lw = w;
+    const double* __restrict const lrad = rad;
+    const std::int32_t* __restrict const lnb = nb;
+    const std::int32_t* __restrict const lsp = sp;
+    std::int32_t* __restrict const lhx = hx;
+    const PairParams* __restrict const lpp = pp_.data();
+    const std::size_t lns = static_cast<std::size_t>(ns_);
+    const int lnc = nc;
+    ContactHist* lh = P.h.data();
+    LogHist* ll = P.l.data();
+    // (2a) Gather.
+    int m = 0;
+    for (int u = 0; u < lnc; ++u) {
+      const int k = ck[u], i = ci[u], j = lnb[k];
+      const double sr = lrad[i] + lrad[j];
+      if (cr2[u] >= sr * sr) continue;  // an end (stage 3)
+      const double ri = lrad[i], rj = lrad[j];
+      const Vec3 d = lx[i] - lx[j];
+      const Vec3 dv = lv[i] - lv[j];
+      const Vec3 ws = ri * lw[i] + rj * lw[j];
+      const PairParams& p = lpp[static_cast<std::size_t>(lsp[i]) * lns + lsp[j]];
+      S.dx[m] = d.x; S.dy[m] = d.y; S.dz[m] = d.z;
+      S.r2[m] = cr2[u];
+      S.sr[m] = sr;
+      S.dvx[m] = dv.x; S.dvy[m] = dv.y; S.dvz[m] = dv.z;
+      S.wsx[m] = ws.x; S.wsy[m] = ws.y; S.wsz[m] = ws.z;
+      pm[m] = &p;
+      S.kn[m] = p.kn; S.cn[m] = p.cn;
+      const std::int32_t q = lhx[k];
+      const bool fresh = q < 0 || lh[q].touching == 0;
+      first[m] = fresh;
+      if (fresh) {  // eval_contact: h = ContactHist{}
+        S.fnd[m] = 0;
+        if constexpr (F::law::memory) { S.unp[m] = 0; S.dmx[m] = 0; }
+        if constexpr (F::tangential) {
+          S.sx[m] = S.sy[m] = S.sz[m] = 0;
+          S.tdx[m] = S.tdy[m] = S.tdz[m] = 0;
+          S.tsx[m] = S.tsy[m] = S.tsz[m] = 0;
+          S.ut[m] = 0;
+        }
+      } else {
+        const ContactHist& h = lh[q];
+        S.fnd[m] = h.fnd_prev;
+        if constexpr (F::law::memory) { S.unp[m] = h.un; S.dmx[m] = h.dmax; }
+        if constexpr (F::tangential) {
+          S.sx[m] = h.spring.x; S.sy[m] = h.spring.y; S.sz[m] = h.spring.z;
+          S.tdx[m] = h.ftd_prev.x; S.tdy[m] = h.ftd_prev.y; S.tdz[m] = h.ftd_prev.z;
+          S.tsx[m] = h.fts_prev.x; S.tsy[m] = h.fts_prev.y; S.tsz[m] = h.fts_prev.z;
+          S.ut[m] = h.ut_prev;
+        }
+      }
+      if constexpr (F::tangential) { S.kt[m] = p.kt; S.ct[m] = p.ct; S.mus[m] = p.mu_s; }
+      ++m;
+    }
+    // (2b) The contact step (see contact_step).
+    batch_step<F, true>(S, m, dt);
+    // (3) Apply, in list order.
+    m = 0;
+    RowAcc ra = row;
+    for (int u = 0; u < lnc; ++u) {
+      const int k = ck[u], i = ci[u], j = lnb[k];
+      if (i != ra.cur) {
+        flush_row(ra);
+        ra.cur = i;
+        ba.at(i);
+      }
+      const double ri = lrad[i], rj = lrad[j];
+      const double sr = ri + rj;
+      if (cr2[u] >= sr * sr) {
+        if (const std::int32_t q = lhx[k]; q >= 0) {
+          ContactHist& h = lh[q];
+          lhx[k] = -1;
+          P.free.push_back(q);
+          const Vec3 d = lx[i] - lx[j];
+          const double dist = std::sqrt(cr2[u]);
+          const Vec3 n = d * (1.0 / dist);
+          const Vec3 vrel = (lv[i] - lv[j]) - cross(ri * lw[i] + rj * lw[j], n);
+          end_contact<F>(n, vrel, dt, h, F::log ? &ll[q] : nullptr, acc);
+          if constexpr (F::log) {
+            const PairParams& p = lpp[static_cast<std::size_t>(lsp[i]) * lns + lsp[j]];
+            if (p.log_type >= 0) {
+              const LogHist& l = ll[q];
+              tev_[tid].push_back({l.t_start, t, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak,
+                                   id_[i], id_[j], static_cast<std::int16_t>(lsp[i]),
+                                   static_cast<std::int16_t>(lsp[j]),
+                                   static_cast<std::int16_t>(p.log_type)});
+              keys.push_back(kKeyPair | static_cast<std::uint64_t>(k));
+            }
+          }
+        }
+        continue;
+      }
+      std::int32_t q = lhx[k];
+      if (q < 0) {  // new contact: a slot of this thread's pool
+        q = P.acquire(F::log);
+        lh = P.h.data();
+        ll = P.l.data();
+        lhx[k] = q;
+      }
+      const Vec3 force =
+          apply_step<F>(S, m, first[m], pm[m]->m_R, t, lh[q], F::log ? &ll[q] : nullptr, acc);
+      ra.fi += force;
+      Vec3 tj{};
+      double rj_roll = 0;
+      if constexpr (F::tangential) {
+        const Vec3 c{S.cx[m], S.cy[m], S.cz[m]};
+        ra.ti -= ri * c;
+        tj = rj * c;
+      }
+      if constexpr (F::rolling) {
+        const double mr = pm[m]->mu_r * std::fabs(S.fn[m]);
+        ra.rolli += mr * ri;
+        rj_roll = mr * rj;
+      }
+      if (!direct && shared[j]) [[unlikely]] {
+        log_to(j, -force, -tj, rj_roll);  // (a - b is a + (-b): the same bits in the replay)
+      } else {
+        const bool oj = own(j);
+        (oj ? fo : ff)[j] -= force;
+        if constexpr (F::tangential) (oj ? to : tf)[j] -= tj;
+        if constexpr (F::rolling) (oj ? ro : rf)[j] += rj_roll;
+      }
+      ++m;
+    }
+    row = ra;
+    nc = 0;
+  };
+  // The j side's first reads and writes of a step. With the half list a particle j is first
+  // reached from the rows of the cells behind it, up to a slab of the cell order (about 1150
+  // particles on 3-1.5) ahead of row i; on a large bed its lines have left the caches since
+  // the last step's part D, and the gather's and the apply's loads of v, w, F, T of j then
+  // waited on memory (perf annotate on 3-1.5: the update of F[j] alone 12 % of the samples
+  // of the pair loop, against 3 % on 3-1.5q). So the particle data up to the farthest j of
+  // each row (its last entry: the runs are in cell order) are prefetched as one stream, 8
+  // particles (3 lines of each Vec3 array) at a time. A large particle's row reaches farther
+  // and is skipped; the stream runs kStreamAhead = 40 particles past that j (stage 1 reads x[j] at
+  // once) and moves at most 64 particles a row. By default only on beds of
+  // kPrefetchStreamMin particles or more (the data of a step, about 0.4 KB a particle, then
+  // exceed what stays in the caches between steps: 3-1.5q's 11,001 particles gave 65 ns a
+  // contact without it, 3-1.5's 44,004 116 ns); below, the stream only adds instructions.
+  // No value changes (Pairs.PrefetchStreamChangesNoBit).
+  const bool stream = prefetch_stream_on();
+  constexpr int kStreamAhead = 40;  // particles past a row's farthest j (the blocks of 8 start at multiples of 8)
+  int pf_next = r0 & ~7;
+  const int pf_end = static_cast<int>(pos_.size());
+  const double rsplit = grid_.rsplit;
+  auto prefetch_to = [&](int front) {
+    front = std::min({front, pf_end, pf_next + 64});
+    for (; pf_next < front; pf_next += 8) {
+      const bool o = own(pf_next);
+      for (int l = 0; l < 192; l += 64) {
+        __builtin_prefetch(reinterpret_cast<const char*>(x + pf_next) + l, 0, 3);
+        __builtin_prefetch(reinterpret_cast<const char*>(v + pf_next) + l, 0, 3);
+        __builtin_prefetch(reinterpret_cast<const char*>(w + pf_next) + l, 0, 3);
+        if (o) {
+          __builtin_prefetch(reinterpret_cast<const char*>(fo + pf_next) + l, 1, 3);
+          if constexpr (F::tangential) __builtin_prefetch(reinterpret_cast<const char*>(to + pf_next) + l, 1, 3);
+        }
+      }
+      __builtin_prefetch(rad + pf_next, 0, 3);
+      if constexpr (F::rolling) {
+        if (o) __builtin_prefetch(ro + pf_next, 1, 3);
+      }
+    }
+  };
+  for (int i = r0; i < r1; ++i) {
+    const Vec3 xi = x[i];
+    const double ri = rad[i];
+    const int k1 = row_[i + 1];
+    if (stream && k1 > row_[i] && !(ri > rsplit)) prefetch_to(nb[k1 - 1] + 1 + kStreamAhead);
+    for (int kb = row_[i]; kb < k1; kb += kChunk) {
+      const int ke = std::min(k1, kb + kChunk);
+      // (1) Candidates, branch-free. The count in a local (a register): the lambdas capture
+      // nc by reference, which kept it in memory, a store-to-load chain per entry. (A
+      // vectorised pass, flags then compaction, was slower: its gathers are emulated.)
+      int n = nc;
+      for (int k = kb; k < ke; ++k) {
+        const int j = nb[k];
+        const Vec3 d = xi - x[j];
+        const double r2 = dot(d, d);
+        const double sr = ri + rad[j];
+        ck[n] = k;
+        ci[n] = i;
+        cr2[n] = r2;
+        n += static_cast<int>((r2 < sr * sr) | (hx[k] >= 0));
+      }
+      nc = n;
+      if (nc > kBatch - kChunk) process();
+    }
+  }
+  process();
+  flush_row(row);
+  ba.done();
+}
+
+template <class F>
+void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double phi, EnergyAcc& acc,
+                             double& excursion) {
+  const Vec3 x = pos_[i], v = vel_[i], w = omg_[i];
+  const double r = rad_[i];
+  const int s = spc_[i];
+  ContactHist* wh = &whist_[i * nslots_];
+  LogHist* wl = F::log ? &wlog_[i * nslots_] : nullptr;
+  std::uint32_t mask = wmask_[i];  // bit q: wall slot q touching (avoids loading wh)
+  Vec3 f{}, tq{};
+  double roll = 0;
+  // One wall contact (or its end); b is the wall, n from the wall to the particle.
+  auto contact = [&](int slot, int wtype, const Vec3& n, double delta, const Vec3& rc,
+                     const Vec3& vw, bool drum) __attribute__((always_inline)) {
+    ContactHist& h = wh[slot];
+    const Vec3 vrel = v - r * cross(w, n) - vw;
+    const PairParams& p = wp_[s * n_wall_types_ + wtype];
+    const bool touching = (mask >> slot) & 1u;  // the slot's records are valid only if set
+    if (delta <= 0) {
+      if (touching) {
+        acc.w_wall += 0.5 * dot(h.f_prev, vw) * dt_;
+        end_contact<F>(n, vrel, dt_, h, F::log ? &wl[slot] : nullptr, acc);
+        mask &= ~(1u << slot);
+        if constexpr (F::log) {
+          if (p.log_type >= 0) {
+            const LogHist& l = wl[slot];
+            tev_[tid].push_back({l.t_start, t, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak,
+                                 id_[i], -1 - slot, static_cast<std::int16_t>(s), -1,
+                                 static_cast<std::int16_t>(p.log_type)});
+            tkey_[tid].push_back(wall_key(i, slot));
+          }
+        }
+      }
+      return;
+    }
+    if (!touching) h.touching = 0;  // a contact begins: eval_contact starts from empty records
+    const ContactOut o = eval_contact<F>(p, n, delta, vrel, dt_, t, h,
+                                         F::log ? &wl[slot] : nullptr, acc);
+    acc.w_wall += 0.5 * dot(h.f_prev + o.force, vw) * dt_;  // trapezoid, contact.hpp
+    h.f_prev = o.force;
+    mask |= 1u << slot;
+    if (drum) acc.torque += cross(rc, o.force).z * dt_;  // ∫ torque dt
+    f += o.force;
+    if constexpr (F::tangential) tq -= r * cross(n, o.ft);
+    if constexpr (F::rolling) roll += p.mu_r * std::fabs(o.fn) * r;
+  };
+  int base = 0;
+  if (scene_.mill.enabled) {
+    const auto& m = scene_.mill;
+    const double R = m.radius, hl = 0.5 * m.length;
+    mill_shell_caps(x, r, mask, R, hl, om, excursion,
+                    [&](int slot, const Vec3& n, double delta, const Vec3& rc, const Vec3& vw) {
+                      contact(slot, 0, n, delta, rc, vw, true);
+                    });
+    base = 3;
+    if (scene_.effects.lifters) {
+      const auto& L = m.lifters;
+      bool used[2] = {false, false};
+      auto geom = [&](int k, Vec3& n, double& delta, Vec3& rc) { lifter_geometry(m, phi, k, x, r, n, delta, rc); };
+      const double rxy2 = x.x * x.x + x.y * x.y;
+      if (rxy2 > (R - L.height - r) * (R - L.height - r) || (mask & (3u << kSlotLifter))) {
+        for (int k = 0; k < L.count; ++k) {
+          Vec3 n, rc;
+          double delta;
+          geom(k, n, delta, rc);
+          int slot = -1;
+          for (int q = 0; q < 2; ++q)
+            if (((mask >> (kSlotLifter + q)) & 1u) && wh[kSlotLifter + q].key == k) slot = q;
+          if (delta <= 0 && slot < 0) continue;
+          if (slot < 0)
+            for (int q = 0; q < 2; ++q)
+              if (!((mask >> (kSlotLifter + q)) & 1u) && !used[q]) { slot = q; break; }
+          if (slot < 0) continue;  // a third simultaneous lifter contact: not possible here
+          used[slot] = true;
+          contact(kSlotLifter + slot, 0, n, delta, rc, Vec3{-om * rc.y, om * rc.x, 0.0}, true);
+          wh[kSlotLifter + slot].key = k;
+        }
+      }
+      for (int q = 0; q < 2; ++q)
+        if (!used[q] && (mask & (1u << (kSlotLifter + q)))) {
+          Vec3 n, rc;
+          double delta;
+          geom(wh[kSlotLifter + q].key, n, delta, rc);
+          contact(kSlotLifter + q, 0, n, std::min(delta, 0.0), rc, Vec3{-om * rc.y, om * rc.x, 0.0}, true);
+        }
+      base = 5;
+    }
+  }
+  const int wt0 = scene_.mill.enabled ? 1 : 0;
+  for (std::size_t p = 0; p < scene_.planes.size(); ++p) {
+    const Plane& pl = scene_.planes[p];
+    const double dist = dot(x - pl.point, pl.normal);
+    const int slot = base + static_cast<int>(p);
+    if (dist < r || (mask & (1u << slot)))
+      contact(slot, wt0 + static_cast<int>(p), pl.normal, r - dist, x - dist * pl.normal, pl.velocity, false);
+  }
+  wmask_[i] = mask;
+  frc_[i] += f;
+  if constexpr (F::tangential) trq_[i] += tq;
+  if constexpr (F::rolling) roll_[i] += roll;
+}
+
+template <class F>
+void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, double om,
+                                  EnergyAcc* bacc, double& excursion) {
+  // wall_forces for the shell and the two end caps, in three stages per batch of particles:
+  // (1) per particle, in slot order, the geometry of each wall it may touch (wall_forces'
+  // tests and expressions) and the gathered inputs of each touching contact; (2) the contact
+  // step of the batch (contact_step, vectorised; eval_contact's operations); (3) the results
+  // applied in the order wall_forces applies them (per particle, slot by slot: history,
+  // energies, wall work, torque, end of contacts, its force sums), so every sum is made in
+  // the same order: bit-identical to wall_forces. (A candidate with no wall contact at all
+  // is not written back; wall_forces adds its zero sums, which can only turn a -0.0 force
+  // component into +0.0.)
+  const auto& mill = scene_.mill;
+  const double R = mill.radius, hl = 0.5 * mill.length;
+  const double dt = dt_;
+  struct Item {
+    int i, slot, m;  // particle, wall slot, index in the Soa (-1: the contact ends)
+    bool first;
+    Vec3 n, vrel, rc, vw;
+    const PairParams* p;
+  };
+  constexpr int kItems = kBatch;  // at most 3 per particle: a batch holds >= 42 particles
+  constexpr int kWallAhead = 6;   // candidates ahead (3 and 12 gave the same)
+  Item it[kItems];
+  Soa S;
+  int ni = 0, m = 0;
+  auto apply = [&]() {
+    batch_step<F, false>(S, m, dt);
+    int cur = -1;
+    std::uint32_t mask = 0;
+    Vec3 f{}, tq{};
+    double roll = 0;
+    // The energies of the particles of block b go to bacc[b] (Simulation::wacc_).
+    BlockAcc ba{bacc, kBlockShift};
+    EnergyAcc& acc = ba.acc;
+    auto flush = [&]() {
+      if (cur < 0) return;
+      wmask_[cur] = mask;
+      frc_[cur] += f;
+      if constexpr (F::tangential) trq_[cur] += tq;
+      if constexpr (F::rolling) roll_[cur] += roll;
+      f = Vec3{};
+      tq = Vec3{};
+      roll = 0;
+    };
+    for (int e = 0; e < ni; ++e) {
+      const Item& c = it[e];
+      if (c.i != cur) {
+        flush();
+        cur = c.i;
+        mask = wmask_[cur];
+        ba.at(cur);
+      }
+      ContactHist& h = whist_[static_cast<std::size_t>(c.i) * nslots_ + c.slot];
+      LogHist* lh = F::log ? &wlog_[static_cast<std::size_t>(c.i) * nslots_ + c.slot] : nullptr;
+      if (c.m < 0) {  // wall_forces' contact(), delta <= 0 and touching
+        acc.w_wall += 0.5 * dot(h.f_prev, c.vw) * dt;
+        end_contact<F>(c.n, c.vrel, dt, h, lh, acc);
+        mask &= ~(1u << c.slot);
+        if constexpr (F::log) {
+          if (c.p->log_type >= 0) {
+            tev_[tid].push_back({lh->t_start, t, lh->ed_n, lh->ed_t, lh->e_coll, lh->f_peak,
+                                 lh->d_peak, id_[c.i], -1 - c.slot,
+                                 static_cast<std::int16_t>(spc_[c.i]), -1,
+                                 static_cast<std::int16_t>(c.p->log_type)});
+            tkey_[tid].push_back(wall_key(c.i, c.slot));
+          }
+        }
+        continue;
+      }
+      // eval_contact's updates, from the batch's results.
+      const int u = c.m;
+      const Vec3 force = apply_step<F>(S, u, c.first, c.p->m_R, t, h, lh, acc);
+      // wall_forces' contact() after eval_contact.
+      acc.w_wall += 0.5 * dot(h.f_prev + force, c.vw) * dt;  // trapezoid, contact.hpp
+      h.f_prev = force;
+      mask |= 1u << c.slot;
+      acc.torque += cross(c.rc, force).z * dt;  // ∫ torque dt (shell and caps turn with the drum)
+      f += force;
+      const double r = rad_[c.i];
+      if constexpr (F::tangential) tq -= r * Vec3{S.cx[u], S.cy[u], S.cz[u]};  // r (n x ft)
+      if constexpr (F::rolling) roll += c.p->mu_r * std::fabs(S.fn[u]) * r;
+    }
+    flush();
+    ba.done();
+    ni = 0;
+    m = 0;
+  };
+  for (int e = 0; e < nc; ++e) {
+    if (ni + 3 > kItems) apply();
+    // The wall records of the candidate kWallAhead places on, requested now: on a large bed
+    // the slots (3 x 128 bytes a particle, and the logs) are not in the caches, and the
+    // gather's first load of a touching slot waited on memory (3-1.5, 1 thread: the walls
+    // 10.3 -> 7.8 % of a step; 30-3 and 5-3 level). Only the slots the mask says touch.
+    if (e + kWallAhead < nc) {
+      const std::size_t i2 = static_cast<std::size_t>(cand[e + kWallAhead]), ns = static_cast<std::size_t>(nslots_);
+      for_each_wall_slot(&wmask_[i2], 1, ns, [&](std::size_t q) {
+        const std::size_t s2 = i2 * ns + q;
+        const char* hp = reinterpret_cast<const char*>(&whist_[s2]);
+        __builtin_prefetch(hp, 1, 3);
+        __builtin_prefetch(hp + 64, 1, 3);  // ContactHist: two lines
+        if constexpr (F::log) __builtin_prefetch(&wlog_[s2], 1, 3);
+      });
+    }
+    const int i = cand[e];
+    const Vec3 x = pos_[i], v = vel_[i], w = omg_[i];
+    const double r = rad_[i];
+    const std::uint32_t mask = wmask_[i];
+    const PairParams* p = &wp_[static_cast<std::size_t>(spc_[i]) * n_wall_types_];  // wall type 0: the mill
+    const ContactHist* wh = &whist_[static_cast<std::size_t>(i) * nslots_];
+    // One wall contact (wall_forces' contact()): an item, gathered into the Soa if touching.
+    auto contact = [&](int slot, const Vec3& n, double delta, const Vec3& rc,
+                       const Vec3& vw) __attribute__((always_inline)) {
+      const ContactHist& h = wh[slot];
+      const Vec3 vrel = v - r * cross(w, n) - vw;
+      if (delta <= 0) {
+        if ((mask >> slot) & 1u) it[ni++] = Item{i, slot, -1, false, n, vrel, rc, vw, p};
+        return;
+      }
+      const bool fresh = ((mask >> slot) & 1u) == 0;
+      it[ni++] = Item{i, slot, m, fresh, n, vrel, rc, vw, p};
+      S.dx[m] = n.x; S.dy[m] = n.y; S.dz[m] = n.z;
+      S.dvx[m] = vrel.x; S.dvy[m] = vrel.y; S.dvz[m] = vrel.z;
+      S.delta[m] = delta;
+      S.kn[m] = p->kn; S.cn[m] = p->cn;
+      S.fnd[m] = fresh ? 0.0 : h.fnd_prev;
+      if constexpr (F::law::memory) { S.unp[m] = fresh ? 0.0 : h.un; S.dmx[m] = fresh ? 0.0 : h.dmax; }
+      if constexpr (F::tangential) {
+        S.kt[m] = p->kt; S.ct[m] = p->ct; S.mus[m] = p->mu_s;
+        if (fresh) {  // eval_contact: h = ContactHist{}
+          S.sx[m] = S.sy[m] = S.sz[m] = 0;
+          S.tdx[m] = S.tdy[m] = S.tdz[m] = 0;
+          S.tsx[m] = S.tsy[m] = S.tsz[m] = 0;
+          S.ut[m] = 0;
+        } else {
+          S.sx[m] = h.spring.x; S.sy[m] = h.spring.y; S.sz[m] = h.spring.z;
+          S.tdx[m] = h.ftd_prev.x; S.tdy[m] = h.ftd_prev.y; S.tdz[m] = h.ftd_prev.z;
+          S.tsx[m] = h.fts_prev.x; S.tsy[m] = h.fts_prev.y; S.tsz[m] = h.fts_prev.z;
+          S.ut[m] = h.ut_prev;
+        }
+      }
+      ++m;
+    };
+    mill_shell_caps(x, r, mask, R, hl, om, excursion, contact);  // wall_forces' geometry
+  }
+  apply();
+}
+
+// One parallel region for n steps. Per step: (A) first half kick + drift of the thread's
+// particles, zeroing their force slots; barrier; rebuild if any particle moved more than
+// skin/2 (one thread); (C) pair forces of the thread's rows into its buffer; barrier;
+// (D) the buffers and logs for the thread's particles (the logs in thread order), walls,
+// gravity, rolling resistance, final half kick. D and the next A touch only the thread's own
+// particles, so two barriers a step suffice (and one loop does both: part_d_impl). Events and energies are gathered per thread and
+// processed after the region (energies by block, events merged: the order of one thread).
+template <class F>
+void Simulation::run_steps(std::int64_t n) {
+  if (!list_valid_) {
+    const double c0 = omp_get_wtime();
+    rebuild();
+    phase_[0].rebuild += omp_get_wtime() - c0;
+  }
+  const std::size_t N = pos_.size();
+  for (int q = 0; q < nthreads_ && nthreads_ > 1; ++q) {
+    if (fbuf_[q].size() != N) { fbuf_[q].assign(N, Vec3{}); tbuf_[q].assign(N, Vec3{}); rbuf_[q].assign(N, 0.0); }
+  }
+  if (wcand_.size() != static_cast<std::size_t>(nthreads_)) wcand_.resize(nthreads_);
+  // The energy blocks (zero between regions: process_events).
+  pacc_.resize((N >> kBlockShift) + 1);
+  wacc_.resize((N >> kBlockShift) + 1);
+  for (auto& c : wcand_)
+    if (c.size() != N) c.resize(N);
+  const Vec3 g = scene_.effects.gravity ? scene_.gravity : Vec3{};
+  const double hdt = 0.5 * dt_, dt = dt_;
+  const double lim = 0.25 * skin_ * skin_;  // (skin/2)^2
+  const double t0 = t_, phi0 = phi_;
+  const bool init = !forces_valid_;
+  double t_end = t0, phi_end = phi0;
+#pragma omp parallel num_threads(nthreads_)
+  {
+    const int tid = omp_get_thread_num();
+    PhaseTimes& pt = phase_[tid];
+    // The step's barriers (and the rebuild's): SpinBarrier, or OpenMP's with
+    // OMP_WAIT_POLICY=passive.
+    TeamBarrier barrier{bar_, nthreads_, passive_wait_, bar_.sense()};
+    double clk = omp_get_wtime();
+    // Adds the time since the last mark to a phase.
+    auto mark = [&](double& phase) {
+      const double now = omp_get_wtime();
+      phase += now - clk;
+      clk = now;
+    };
+    // This thread's particles; re-read after every rebuild (a new partition: pair_forces writes
+    // the forces of the particles it owns by it straight into the arrays).
+    int p0 = part_split_[tid], p1 = part_split_[tid + 1];
+    double t = t0, phi = phi0;
+    // Part D: the threads' force buffers, walls, gravity, rolling resistance, and
+    // (kick) the second half kick of the thread's own particles, (next) with the next step's
+    // part A fused (part_d_impl).
+    auto arrays = [&] {
+      return IntegArrays{frc_.data(), trq_.data(), vel_.data(), omg_.data(), pos_.data(),
+                         xref_.data(), roll_.data(), mass_.data(), invm_.data(), invi_.data()};
+    };
+    auto part_d = [&](bool kick, bool next, double tt, double om, double ph) {
+      if (nthreads_ > 1) {
+        // The other threads' contributions to this thread's particles, in thread order.
+        // First every line requested (the buffers: read; the particles the other threads
+        // read: for write, see prefetch_for_write), so the transfers overlap.
+        for (int q = 0; q < nthreads_; ++q) {
+          if (q == tid) continue;
+          const std::int32_t* fl = foreign_[q].data();
+          for (int e = fsplit_[q][tid]; e < fsplit_[q][tid + 1]; ++e) {
+            const int i = fl[e];
+            __builtin_prefetch(&fbuf_[q][i]);
+            if constexpr (F::tangential) __builtin_prefetch(&tbuf_[q][i]);
+            if constexpr (F::rolling) __builtin_prefetch(&rbuf_[q][i]);
+#if MILLSIM_HAVE_X86_KERNELS
+            if (integ_kernel_ != IntegrationKernel::Portable && kHavePrefetchw)
+              prefetch_for_write(&pos_[i], &vel_[i], &omg_[i]);
+#endif
+          }
+        }
+        for (int q = 0; q < nthreads_; ++q) {
+          if (q == tid) continue;
+          const std::int32_t* fl = foreign_[q].data();
+          const Vec3* __restrict fq = fbuf_[q].data();
+          const Vec3* __restrict tqb = tbuf_[q].data();
+          const double* __restrict rq = rbuf_[q].data();
+          for (int e = fsplit_[q][tid]; e < fsplit_[q][tid + 1]; ++e) {
+            const int i = fl[e];
+            frc_[i] += fq[i];  // (the writer zeroes its slots: pair_forces)
+            if constexpr (F::tangential) trq_[i] += tqb[i];
+            if constexpr (F::rolling) roll_[i] += rq[i];
+          }
+        }
+        // The contributions to this thread's shared particles, in thread order (each log
+        // in list order): the sums one thread makes (shared_).
+        for (int q = 0; q < nthreads_; ++q) {
+          for (const FLog& e : flog_[static_cast<std::size_t>(q) * nthreads_ + tid]) {
+            frc_[e.j] += e.f;
+            if constexpr (F::tangential) trq_[e.j] += e.t;
+            if constexpr (F::rolling) roll_[e.j] += e.r;
+          }
+        }
+        mark(pt.reduce);
+      }
+      if (nslots_ > 0) {
+        EnergyAcc* const bacc = wacc_.data();  // per block of particles (wacc_)
+        double exc = texc_[tid].v;  // local copy, written back (false sharing)
+        if (scene_.mill.enabled && scene_.planes.empty()) {
+          // Mill only: only the particles wall_candidates picks are visited.
+          const auto& m = scene_.mill;
+          const double R = m.radius, hl = 0.5 * m.length;
+          const double Rl = scene_.effects.lifters ? R - m.lifters.height : R;
+          const bool batched = !scene_.effects.lifters;  // shell and caps only: wall_forces_mill
+          int* const cand = wcand_[tid].data();
+          const int nc = wall_candidates(p0, p1, pos_.data(), rad_.data(), wmask_.data(), R, Rl, hl, cand);
+          if (batched) wall_forces_mill<F>(cand, nc, tid, tt, om, bacc, exc);
+          else
+            for (int u = 0; u < nc; ++u) wall_forces<F>(cand[u], tid, tt, om, ph, bacc[cand[u] >> kBlockShift], exc);
+        } else {
+          for (int i = p0; i < p1; ++i) wall_forces<F>(i, tid, tt, om, ph, bacc[i >> kBlockShift], exc);
+        }
+        texc_[tid].v = exc;
+        mark(pt.walls);
+      }
+      // Gravity, rolling resistance, (kick) the second half kick, (next) the next step's part A.
+      // Per block of kBlock particles: its rolling dissipation (a vector reduction in the
+      // kernels) into wacc_, the same sum whichever thread makes it.
+      const int mode = kick ? (next ? 2 : 1) : 0;
+      double (*const fn)(int, int, Vec3, double, double, IntegArrays, double*) =
+          F::rolling ? (mode == 2 ? part_d_r2 : mode == 1 ? part_d_r1 : part_d_r0)
+                     : (mode == 2 ? part_d_n2 : mode == 1 ? part_d_n1 : part_d_n0);
+      double maxd = 0;
+      // Mode 2 with a vector kernel (the same bits): blocks of its width, the tail with the loop.
+      std::remove_const_t<decltype(fn)> blocks = nullptr;
+      int width = 1;
+#if MILLSIM_HAVE_X86_KERNELS
+      if (mode == 2 && integ_kernel_ == IntegrationKernel::Avx512) {
+        blocks = F::rolling ? avx512::part_d2<true> : avx512::part_d2<false>;
+        width = 8;
+      } else if (mode == 2 && integ_kernel_ == IntegrationKernel::Avx2) {
+        blocks = F::rolling ? avx2::part_d2<true> : avx2::part_d2<false>;
+        width = 4;
+      }
+#endif
+      for (int b0 = p0; b0 < p1; b0 += kBlock) {
+        const int e = std::min(b0 + kBlock, p1);
+        double* const droll = &wacc_[b0 >> kBlockShift].d_rolling;
+        if (blocks) {
+          const int b1 = b0 + (e - b0) / width * width;
+          maxd = std::max(maxd, blocks(b0, b1, g, hdt, dt, arrays(), droll));
+          if (b1 < e) maxd = std::max(maxd, fn(b1, e, g, hdt, dt, arrays(), droll));  // (the part's tail)
+        } else {
+          maxd = std::max(maxd, fn(b0, e, g, hdt, dt, arrays(), droll));
+        }
+      }
+      if (next) tdisp_[tid].v = maxd;
+      mark(pt.integrate);
+    };
+    if (init) {
+      for (int i = p0; i < p1; ++i) {
+        frc_[i] = Vec3{};
+        trq_[i] = Vec3{};
+        roll_[i] = 0.0;
+      }
+    barrier();
+      mark(pt.wait);
+      pair_forces<F>(tid, t);
+      mark(pt.pairs);
+    barrier();
+      mark(pt.wait);
+      part_d(false, false, t, drum_speed(t), phi);
+    barrier();
+      mark(pt.wait);
+    }
+    // Part A of the first step; those of the later steps are fused into part D.
+    if (n > 0) tdisp_[tid].v = kick_drift(p0, p1, hdt, dt, arrays());
+    for (std::int64_t s = 0; s < n; ++s) {
+      // Part A (first half kick, drift, force slots zeroed) is done: the clock.
+      phi += drum_speed(t + hdt) * dt;
+      t = t0 + static_cast<double>(s + 1) * dt;
+      mark(pt.integrate);
+    barrier();
+      mark(pt.wait);
+      double m = 0;
+      for (int q = 0; q < nthreads_; ++q) m = std::max(m, tdisp_[q].v);
+      if (m > lim) {
+        if (tid == 0) t_rebuild_ = t;  // read by thread 0 only (rebuild_team, end_unmatched)
+        rebuild_team(tid, barrier);
+        p0 = part_split_[tid];
+        p1 = part_split_[tid + 1];
+        mark(pt.rebuild);
+    barrier();
+        mark(pt.wait);
+      }
+      pair_forces<F>(tid, t);
+      mark(pt.pairs);
+    barrier();
+      mark(pt.wait);
+      part_d(true, s + 1 < n, t, drum_speed(t), phi);
+    }
+#pragma omp single nowait
+    {
+      t_end = t;
+      phi_end = phi;
+    }
+  }
+  t_ = t_end;
+  phi_ = phi_end;
+  steps_ += n;
+  forces_valid_ = true;
+  const double c0 = omp_get_wtime();
+  process_events();
+  phase_[0].events += omp_get_wtime() - c0;
+}
+
+// Kernel table: one instantiation per normal law and effect combination, chosen once per
+// step() call.
+namespace {
+template <std::size_t I, class Law>
+using FlagsOf = Flags<(I & 1) != 0, (I & 2) != 0, (I & 4) != 0, (I & 8) != 0, Law>;
+}
+
+void Simulation::step(std::int64_t n) {
+  // Events and energies are gathered per thread inside a parallel region and processed at
+  // its end; cutting long calls into regions of at most kEventChunk steps, at absolute step
+  // numbers (so that a resumed run cuts where the uninterrupted one did), bounds the event
+  // buffers: memory does not grow with the number of steps.
+  constexpr std::int64_t kEventChunk = 1000;
+  while (n > 0) {
+    const std::int64_t to_boundary = kEventChunk - steps_ % kEventChunk;
+    const std::int64_t m = std::min(n, to_boundary);
+    step_region(m);
+    n -= m;
+  }
+}
+
+void Simulation::step_region(std::int64_t n) {
+  const auto& e = scene_.effects;
+  const bool log = logs_contacts();
+  const int idx = (e.tangential ? 1 : 0) | (e.rolling ? 2 : 0) | (log ? 4 : 0) |
+                  (scene_.attraction == Attraction::Clip ? 8 : 0);
+  with_law(scene_.normal_law, [&](auto law) {
+    using L = decltype(law);
+    switch (idx) {
+#define MILLSIM_K(I) case I: run_steps<FlagsOf<I, L>>(n); break;
+      MILLSIM_K(0) MILLSIM_K(1) MILLSIM_K(2) MILLSIM_K(3) MILLSIM_K(4) MILLSIM_K(5) MILLSIM_K(6)
+      MILLSIM_K(7) MILLSIM_K(8) MILLSIM_K(9) MILLSIM_K(10) MILLSIM_K(11) MILLSIM_K(12)
+      MILLSIM_K(13) MILLSIM_K(14) MILLSIM_K(15)
+#undef MILLSIM_K
+      default: break;
+    }
+  });
+}
+
+}  // namespace millsim::dem
