@@ -7,7 +7,7 @@
 // owns) and the shared particles (written by the rows of two or more threads). Enters: the
 // list, the costs (pcost_, row_cost_), the phase times; leaves: row_split_, part_split_,
 // given_*, share_*, foreign_, fsplit_, fseen_, shared_, the buffers' sizes. Not hot: once per
-// rebuild (called by the team's rebuild, dem/step/step_loop.cpp), O(particles).
+// rebuild (called by the team's rebuild, dem/step/neighbour_list.hpp), O(particles).
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -49,11 +49,11 @@ void Simulation::equal_partition() {
 // by count and touching wall contacts; rows (pair loop) by list entries, touching contacts,
 // and entries whose neighbour j another thread owns (it moved j in this step's part A, so
 // reading j's cache lines is a transfer between the cores: with the half list these sit
-// at the upper edge of each thread's rows; the weight: dem/step/step_loop.cpp). The particle
+// at the upper edge of each thread's rows; the weight: dem/step/neighbour_list.hpp). The particle
 // split is made first; a row's owner for the remote test is the owner of its particle.
 // Deterministic: it depends on the state only, not on timings. In three parts for the team
 // (rebuild_team): the particle split (one thread, after the permute), the row costs (every
-// thread, its range, in the matching pass; the weights k*Cost: dem/step/step_loop.cpp), the
+// thread, its range, in the matching pass; the weights k*Cost: dem/step/neighbour_list.hpp), the
 // row split and buffers (one thread).
 namespace {
 // out[t] = first index of part t (t = 1 .. T-1) for the prefix sums of cost(i), i < N: equal
