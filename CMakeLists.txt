@@ -35,7 +35,7 @@ find_package(Threads REQUIRED)
 # branch to the library call that would set errno (results are unchanged).
 # -fno-trapping-math: no code of ours enables or reads floating-point exceptions (no <cfenv>);
 # it lets the compiler evaluate both sides of a select, so the batched contact kernel
-# (dem/simulation.cpp, pair_forces) vectorises. It changes no value: IEEE results are the
+# (dem/step/pair_batch.hpp, contact_step) vectorises. It changes no value: IEEE results are the
 # same, only traps and exception flags are no longer preserved.
 # -ffp-contract=off: no fused multiply-add is formed, so the AVX-512/AVX2 clones of the contact
 # step (target_clones; only + - * / and sqrt, each correctly rounded) give the same bits as

@@ -357,9 +357,9 @@ TEST(Threads, SameBitsForEveryThreadCountAndPartition) {
   EXPECT_GE(seen.size(), 7u);  // (the fixed splits alone give 7; measured here: 9 and 10)
 }
 
-// The neighbour list is built by the whole team (dem/simulation.cpp rebuild_team: each thread
-// its range of rows, concatenated in order). The list must not depend on the team: rebuilt
-// from the same state by 1 and by 3 threads, rows, neighbours and the carried contacts
+// The neighbour list is built by the whole team (dem/step/neighbour_list.hpp rebuild_team:
+// each thread its range of rows, concatenated in order). The list must not depend on the team:
+// rebuilt from the same state by 1 and by 3 threads, rows, neighbours and the carried contacts
 // (touching flags per entry, their springs) are identical.
 TEST(Rebuild, TeamBuildsTheSameListAsOneThread) {
   const Scene sc = short_drum();
@@ -383,11 +383,12 @@ TEST(Rebuild, TeamBuildsTheSameListAsOneThread) {
   EXPECT_GT(s1.nbr.size(), b.size());  // a real list (more entries than particles)
 }
 
-// The step loop's vector integration kernels (dem/simulation.cpp: avx512::part_d2, blocks of 8
-// particles; avx2::part_d2, blocks of 4) give the portable loops' bits: positions, velocities
-// and spins equal after 1000 steps of a rotating bed, with rolling resistance on and off, on
-// 1 and 2 threads (the 154 particles end in a tail of 2 that takes the portable loop). The
-// ledger's rolling dissipation is summed in another order: equal within 1e-12 of itself.
+// The step loop's vector integration kernels (dem/step/integrate_avx512.hpp: avx512::part_d2,
+// blocks of 8 particles; integrate_avx2.hpp: avx2::part_d2, blocks of 4) give the portable
+// loops' bits: positions, velocities and spins equal after 1000 steps of a rotating bed, with
+// rolling resistance on and off, on 1 and 2 threads (the 154 particles end in a tail of 2 that
+// takes the portable loop). The ledger's rolling dissipation is summed in another order: equal
+// within 1e-12 of itself.
 // Every kernel the CPU has is checked; none: skipped.
 TEST(Integration, VectorKernelsGiveThePortableLoopsBits) {
   using K = Simulation::IntegrationKernel;
