@@ -2,7 +2,7 @@
 // One step of one contact, on the scalar path: the normal law of the kernel (F::law, one of
 // contact_laws.hpp) and the Mindlin tangential law (contact_tangential.hpp) applied to a
 // contact's history. Used by the analytic walls, the lifters, the end of unmatched contacts and
-// the single-impact engine; the batched pair and wall loops (pair_batch.hpp) call the same law
+// the single-impact engine; the batched pair and wall loops (dem/step/pair_batch.hpp) call the same law
 // functions on their lanes. Effect flags are template parameters, so a disabled effect
 // (tangential friction, rolling resistance, impact logging) is compiled out of the loop.
 //

@@ -3,7 +3,7 @@
 //
 // A normal law is a policy type: a struct of static, inlineable functions on plain doubles
 // (one contact, one "lane"). The scalar path (contact.hpp: eval_contact, end_contact) and the
-// batched pair and wall loops (pair_batch.hpp: contact_step, its struct-of-arrays lanes) both
+// batched pair and wall loops (dem/step/pair_batch.hpp: contact_step, its struct-of-arrays lanes) both
 // call the same functions, so the arithmetic of a law is written once. A law has:
 //
 //   static constexpr const char* name;      its case-file name (dem.contact.normal)

@@ -2,7 +2,7 @@
 // The records of a contact (science.md §4): the constants of a pair (PairParams), the history
 // a contact carries from step to step (ContactHist), its impact-log record (LogHist), the
 // per-thread energy sums (EnergyAcc) and the compile-time effect set of a kernel (Flags).
-// Plain structs; contact.hpp and the batched loops (pair_batch.hpp) fill them.
+// Plain structs; contact.hpp and the batched loops (dem/step/pair_batch.hpp) fill them.
 #include <cstdint>
 
 #include "dem/law_viscous.hpp"

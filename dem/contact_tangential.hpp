@@ -1,7 +1,7 @@
 #pragma once
 // The tangential law (science.md §4, Eq. 12): Mindlin no-slip spring and damping, limited by
 // Coulomb, on plain doubles (one contact, one lane), written once for the scalar path
-// (contact.hpp) and the batched loops (pair_batch.hpp). Shared by every normal law: the
+// (contact.hpp) and the batched loops (dem/step/pair_batch.hpp). Shared by every normal law: the
 // stiffness S_t = kt delta^(1/2) follows the geometric overlap.
 // Two parts, so that the batched loops can keep their two short loop bodies:
 //   tangential_spring  the spring rotated into the current tangent plane (magnitude kept) and

@@ -244,7 +244,14 @@ class Simulation {
   // rad_, mass_, inertia_, invm_, invi_ from spc_ and the species tables (set_species_constants,
   // which add_particle and the re-sort's permute also use).
   void gather_species_constants();
-  void set_species_constants(std::size_t i, int sp);  // particle i's entries, species sp
+  // (Defined here: add_particle, gather_species_constants and the re-sort inline it.)
+  void set_species_constants(std::size_t i, int sp) {  // particle i's entries, species sp
+    rad_[i] = scene_.species[sp].radius;
+    mass_[i] = spmass_[sp];
+    inertia_[i] = spinertia_[sp];
+    invm_[i] = 1.0 / spmass_[sp];
+    invi_[i] = 1.0 / spinertia_[sp];
+  }
   // Contacts are logged (impact log, or every contact for impact scenes): the history pools
   // and wall slots then carry a LogHist.
   bool logs_contacts() const { return scene_.effects.impact_log || scene_.log_all_contacts; }
@@ -380,7 +387,14 @@ class Simulation {
   // After every thread's foreign_end (a barrier): shared_ of the particles [p0, p1) (those
   // that the rows of two or more threads write to), then (another barrier) thread t's list
   // without the shared ones, split by owner (foreign_split).
-  void foreign_mark_shared(std::size_t p0, std::size_t p1);
+  // (Defined here: the team's rebuild and build_foreign inline it.)
+  void foreign_mark_shared(std::size_t p0, std::size_t p1) {
+    for (std::size_t j = p0; j < p1; ++j) {
+      int n = 0;
+      for (int t = 0; t < nthreads_; ++t) n += fseen_[t][j];
+      shared_[j] = n > 1;
+    }
+  }
   void foreign_split(int t);
   std::vector<std::vector<std::uint8_t>> fseen_;  // scratch of build_foreign_of, per thread
   // Particles that the rows of two or more threads write to (2+ threads): every pair force

@@ -322,7 +322,9 @@ void check(int threads, Balance balance = Balance::Work, const std::vector<doubl
     EXPECT_LT(std::fabs(o.last_split[1] / n - shares[0]), 0.15) << "first thread's rows " << o.last_split[1];
   }
   EXPECT_EQ(o.touching_eng, o.touching_ref);
-  if constexpr (std::is_same_v<Law, ThorntonNing>) EXPECT_GT(o.beyond_yield, 0u) << "no contact reached the yield";
+  if constexpr (std::is_same_v<Law, ThorntonNing>) {
+    EXPECT_GT(o.beyond_yield, 0u) << "no contact reached the yield";
+  }
   expect_agreement(o);
   EXPECT_GT(o.ref.d_normal, 0);
   EXPECT_GT(o.ref.d_sliding, 0);

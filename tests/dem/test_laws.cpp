@@ -196,7 +196,9 @@ TEST(Laws, ThorntonNingReboundAgainstClosedForm) {
     const double a = std::numbers::pi * p_y / (2.0 * probe.estar);
     const double dy = probe.rstar * a * a;
     const double vy = std::sqrt(16.0 / 15.0 * probe.estar * std::sqrt(probe.rstar) * std::pow(dy, 2.5) / probe.mstar);
-    if (wall) EXPECT_NEAR(vy, 1.56 * std::sqrt(std::pow(p_y, 5) / (std::pow(probe.estar, 4) * kRho)), 0.002 * vy);
+    if (wall) {
+      EXPECT_NEAR(vy, 1.56 * std::sqrt(std::pow(p_y, 5) / (std::pow(probe.estar, 4) * kRho)), 0.002 * vy);
+    }
     for (double ratio : {1.5, 3.0, 10.0}) {  // (at 30 v_y the pair overlaps by more than a radius)
       const double v = ratio * vy, q = 1.0 / ratio;
       const double e_tn = std::sqrt(6.0 * std::sqrt(3.0) / 5.0) * std::sqrt(1.0 - q * q / 6.0) *
