@@ -113,6 +113,20 @@ TEST(DemCase, BadScenesNameTheKey) {
   EXPECT_TRUE(has(e, "sample_tim")) << e;
   e = error_of(drum, {"dem.balance=\"fast\""});
   EXPECT_TRUE(has(e, "key 'dem.balance'") && has(e, "'work'") && has(e, "'measured'")) << e;
+  // The contact laws (dem/contact_laws.hpp): an unknown law lists the known ones; each law's
+  // own key is required where it is needed and refused elsewhere.
+  e = error_of(drum, {"dem.contact.normal=\"plastic\""});
+  EXPECT_TRUE(has(e, "key 'dem.contact.normal'") && has(e, "'hysteretic'") && has(e, "'thornton_ning'")) << e;
+  e = error_of(drum, {"dem.contact.normal=\"thornton_ning\""});
+  EXPECT_TRUE(has(e, "key 'dem.contact.yield_pressure'")) << e;
+  e = error_of(drum, {"dem.contact.normal=\"thornton_ning\"", "dem.contact.yield_pressure=-1"});
+  EXPECT_TRUE(has(e, "key 'dem.contact.yield_pressure'") && has(e, "(0, 1e+12]")) << e;
+  e = error_of(drum, {"dem.contact.yield_pressure=3e6"});
+  EXPECT_TRUE(has(e, "key 'dem.contact.yield_pressure'") && has(e, "only the thornton_ning")) << e;
+  e = error_of(drum, {"dem.contact.characteristic_velocity=2"});
+  EXPECT_TRUE(has(e, "key 'dem.contact.characteristic_velocity'")) << e;
+  e = error_of(drum, {"dem.contact.normall=\"viscous\""});
+  EXPECT_TRUE(has(e, "dem.contact.normall") && has(e, "did you mean 'dem.contact.normal'")) << e;
 }
 
 // The real program: exit code 1, the key in stderr, no output file left behind.
