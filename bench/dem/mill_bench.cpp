@@ -241,9 +241,19 @@ int main(int argc, char** argv) {
         const double rt = cpus.size() >= 2 ? millsim::bench::round_trip_ns(cpus[0], cpus[1], 20000) : -1;
         sim.reset_phase_times();
         const long rb0 = sim.rebuilds();
+        // Stepped in chunks of 1000 (the engine's own event chunk), the touching contacts counted
+        // after each (a scan of the list, ~1e-3 of a chunk's time): their mean over the block is
+        // what the pair loop's time a contact divides by.
+        double contacts_sum = 0;
+        long chunks = 0;
         const double a = wall_seconds(), ca = cpu_seconds();
-        sim.step(steps);
+        for (long done = 0; done < steps; done += 1000) {
+          sim.step(std::min<long>(1000, steps - done));
+          contacts_sum += static_cast<double>(sim.touching_contacts());
+          ++chunks;
+        }
         const double w = wall_seconds() - a, cw = cpu_seconds() - ca;
+        const double contacts_mean = chunks > 0 ? contacts_sum / static_cast<double>(chunks) : 0.0;
         const double rate = static_cast<double>(steps) * np / w;
         const double per_cpu = static_cast<double>(steps) * np / cw;
         wall[{skin, th}].push_back(rate);
@@ -264,9 +274,9 @@ int main(int argc, char** argv) {
           std::printf("\n");
         }
         const auto& ph = sim.phase_times();
-        if (th == 1 && sim.touching_contacts() > 0)
-          std::printf("    pair loop %.1f ns a touching contact (thread 0's pair time / steps / contacts now)\n",
-                      1e9 * ph[0].pairs / (static_cast<double>(steps) * sim.touching_contacts()));
+        if (th == 1 && contacts_mean > 0)
+          std::printf("    pair loop %.1f ns a touching contact (thread 0's pair time / steps / mean touching contacts %.0f)\n",
+                      1e9 * ph[0].pairs / (static_cast<double>(steps) * contacts_mean), contacts_mean);
         for (int q = 0; q < static_cast<int>(ph.size()); ++q) {
           const PhaseTimes& p = ph[q];
           const double tot = p.total() > 0 ? p.total() : 1;
