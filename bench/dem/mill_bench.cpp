@@ -241,14 +241,19 @@ int main(int argc, char** argv) {
         const double rt = cpus.size() >= 2 ? millsim::bench::round_trip_ns(cpus[0], cpus[1], 20000) : -1;
         sim.reset_phase_times();
         const long rb0 = sim.rebuilds();
-        // Stepped in chunks of 1000 (the engine's own event chunk), the touching contacts counted
-        // after each (a scan of the list, ~1e-3 of a chunk's time): their mean over the block is
-        // what the pair loop's time a contact divides by.
+        // Stepped to the engine's own region boundaries (every 1000 absolute steps, where
+        // Simulation::step cuts a long call anyway, so the trajectory is the one a single call
+        // gives: a cut elsewhere rounds the time and the drum angle otherwise), the touching
+        // contacts counted at each (a scan of the list, ~1e-3 of a region's time): their mean
+        // over the block is what the pair loop's time a contact divides by.
         double contacts_sum = 0;
         long chunks = 0;
         const double a = wall_seconds(), ca = cpu_seconds();
-        for (long done = 0; done < steps; done += 1000) {
-          sim.step(std::min<long>(1000, steps - done));
+        for (long done = 0; done < steps;) {
+          const long to_boundary = 1000 - static_cast<long>(sim.steps_done() % 1000);
+          const long m = std::min<long>(to_boundary, steps - done);
+          sim.step(m);
+          done += m;
           contacts_sum += static_cast<double>(sim.touching_contacts());
           ++chunks;
         }
