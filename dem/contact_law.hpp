@@ -59,4 +59,12 @@ struct NormalStep {
   double dmax;  // largest overlap, updated (memory laws), m
 };
 
+// Clip (science.md §4): a normal force that would turn attractive is held at 0, the damping
+// part taking what the spring leaves (fnd = -fne). Shared by the laws with a dashpot.
+[[gnu::always_inline]] inline void clip_attraction(double fne, double& fnd, double& fn) {
+  const bool neg = fn < 0.0;
+  fnd = neg ? -fne : fnd;
+  fn = neg ? 0.0 : fn;
+}
+
 }  // namespace millsim::dem

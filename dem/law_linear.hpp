@@ -37,11 +37,7 @@ struct LinearDashpot {
     o.un = 0.5 * fne * in.delta;
     double fnd = -in.cn * in.vn;
     double fn = fne + fnd;
-    if constexpr (Clip) {
-      const bool neg = fn < 0.0;
-      fnd = neg ? -fne : fnd;
-      fn = neg ? 0.0 : fn;
-    }
+    if constexpr (Clip) clip_attraction(fne, fnd, fn);
     o.wd = -0.5 * (in.fw_prev + fnd) * in.vn * in.dt;
     o.fw = fnd;
     o.fn = fn;

@@ -20,6 +20,7 @@
 #include <cmath>
 
 #include "dem/contact_law.hpp"
+#include "dem/law_hysteretic.hpp"
 #include "dem/law_viscous.hpp"
 
 namespace millsim::dem {
@@ -77,8 +78,9 @@ struct ThorntonNing {
     return o;
   }
 
+  // The last half interval: F -> 0 and U -> 0, as for the hysteretic law.
   [[gnu::always_inline]] static inline double end(double fw_prev, double un_prev, double vn, double dt) {
-    return -0.5 * fw_prev * vn * dt + un_prev;
+    return HysteresisHertz::end(fw_prev, un_prev, vn, dt);
   }
 };
 

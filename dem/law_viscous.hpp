@@ -36,11 +36,7 @@ struct ViscousHertz {
     o.un = 0.4 * fne * in.delta;
     double fnd = -in.cn * in.qd * in.vn;
     double fn = fne + fnd;
-    if constexpr (Clip) {
-      const bool neg = fn < 0.0;
-      fnd = neg ? -fne : fnd;
-      fn = neg ? 0.0 : fn;
-    }
+    if constexpr (Clip) clip_attraction(fne, fnd, fn);
     // Trapezoid work of the damping force over [n-1, n] (contact.hpp, top).
     o.wd = -0.5 * (in.fw_prev + fnd) * in.vn * in.dt;
     o.fw = fnd;
