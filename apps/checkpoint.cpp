@@ -41,7 +41,7 @@ template <class T> std::vector<T> back(const std::vector<std::int64_t>& v) {
   for (std::size_t i = 0; i < v.size(); ++i) o[i] = static_cast<T>(v[i]);
   return o;
 }
-constexpr int kHistD = 15, kLogD = 6;
+constexpr int kHistD = 15, kLogD = 8, kLogDOld = 6;  // log columns (before 2026-12-22: 6, no ed_s, ed_r)
 void put_hist(io::H5Writer& h, const std::string& g, const std::vector<dem::ContactHist>& v) {
   std::vector<double> d;
   std::vector<std::int64_t> k;
@@ -92,19 +92,24 @@ void put_log(io::H5Writer& h, const std::string& g, const std::vector<dem::LogHi
   std::vector<double> d;
   d.reserve(kLogD * v.size());
   for (const auto& l : v) {
-    const double r[kLogD] = {l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak, l.t_start};
+    const double r[kLogD] = {l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak, l.t_start, l.ed_s, l.ed_r};
     d.insert(d.end(), r, r + kLogD);
   }
-  h.write(g, d, {v.size(), U(kLogD)}, "ed_n J, ed_t J, e_coll J, f_peak N, d_peak m, t_start s");
+  h.write(g, d, {v.size(), U(kLogD)}, "ed_n J, ed_t J, e_coll J, f_peak N, d_peak m, t_start s, ed_s J, ed_r J");
 }
+// A checkpoint written before the friction channels has 6 columns: ed_s, ed_r start at 0 (and
+// the spectrum's measures_recorded stays 2: get_spectrum).
 std::vector<dem::LogHist> get_log(const io::H5Reader& r, const std::string& g) {
-  const auto d = r.read_doubles(g);
-  const std::size_t n = d.size() / kLogD;
-  if (d.size() != n * kLogD) throw io::H5Error(r.path() + ": " + g + ": bad log shape");
+  std::vector<std::uint64_t> dims;
+  const auto d = r.read_doubles(g, &dims);
+  const std::size_t cols = dims.size() == 2 ? dims[1] : kLogD;
+  if (cols != kLogD && cols != kLogDOld) throw io::H5Error(r.path() + ": " + g + ": bad log shape");
+  const std::size_t n = d.size() / cols;
+  if (d.size() != n * cols) throw io::H5Error(r.path() + ": " + g + ": bad log shape");
   std::vector<dem::LogHist> v(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const double* p = &d[kLogD * i];
-    v[i] = {p[0], p[1], p[2], p[3], p[4], p[5]};
+    const double* p = &d[cols * i];
+    v[i] = {p[0], p[1], p[2], p[3], p[4], p[5], cols == kLogD ? p[6] : 0.0, cols == kLogD ? p[7] : 0.0};
   }
   return v;
 }
@@ -182,6 +187,9 @@ void put_spectrum(io::H5Writer& h, const dem::Spectrum& s) {
   h.write(kSp + "contacts", s.contacts, {}, "1");
   h.write(kSp + "ed_normal", s.ed_normal, {}, "J");
   h.write(kSp + "ed_tangential", s.ed_tangential, {}, "J");
+  h.write(kSp + "ed_sliding", s.ed_sliding, {}, "J");
+  h.write(kSp + "ed_rolling", s.ed_rolling, {}, "J");
+  h.write(kSp + "measures_recorded", std::vector<std::int64_t>{s.measures_recorded}, {}, "1");
 }
 dem::Spectrum get_spectrum(const io::H5Reader& r) {
   dem::Spectrum s;
@@ -206,15 +214,33 @@ dem::Spectrum get_spectrum(const io::H5Reader& r) {
   if (s.class_count.size() != s.class_size.size()) throw io::H5Error(r.path() + ": class_count: wrong size");
   need("window_time", s.window_time, shape.window_time);
   s.feed_feed_charge = r.read_string(kSp + "feed_feed_charge");
-  need("impacts", s.impacts, shape.impacts);
-  need("energy", s.energy, shape.energy);
-  need("overflow_impacts", s.overflow_impacts, shape.overflow_impacts);
-  need("overflow_energy", s.overflow_energy, shape.overflow_energy);
-  need("underflow_impacts", s.underflow_impacts, shape.underflow_impacts);
-  need("underflow_energy", s.underflow_energy, shape.underflow_energy);
+  // A checkpoint written before the friction channels (no measures_recorded) has 2 measures:
+  // widened, its third measure stays unrecorded for the rest of the run.
+  const bool old = !r.has(kSp + "measures_recorded");
+  s.measures_recorded = old ? 2 : static_cast<int>(r.read_ints(kSp + "measures_recorded").at(0));
+  const std::size_t W = s.n_windows;
+  auto per_measure = [&](const char* name, std::vector<double>& out, const std::vector<double>& like) {
+    out = r.read_doubles(kSp + name);
+    if (old && s.n_classes > 0 && out.size() * dem::kNumMeasures == like.size() * 2)
+      out = dem::widen_measures(out, W, 2, out.size() / (W * 2));
+    if (s.n_classes > 0 && out.size() != like.size()) throw io::H5Error(r.path() + ": " + kSp + name + ": wrong size");
+  };
+  per_measure("impacts", s.impacts, shape.impacts);
+  per_measure("energy", s.energy, shape.energy);
+  per_measure("overflow_impacts", s.overflow_impacts, shape.overflow_impacts);
+  per_measure("overflow_energy", s.overflow_energy, shape.overflow_energy);
+  per_measure("underflow_impacts", s.underflow_impacts, shape.underflow_impacts);
+  per_measure("underflow_energy", s.underflow_energy, shape.underflow_energy);
   need("contacts", s.contacts, shape.contacts);
   need("ed_normal", s.ed_normal, shape.ed_normal);
   need("ed_tangential", s.ed_tangential, shape.ed_tangential);
+  if (old) {
+    s.ed_sliding = shape.ed_sliding;
+    s.ed_rolling = shape.ed_rolling;
+  } else {
+    need("ed_sliding", s.ed_sliding, shape.ed_sliding);
+    need("ed_rolling", s.ed_rolling, shape.ed_rolling);
+  }
   return s;
 }
 
@@ -348,6 +374,15 @@ dem::MillCheckpoint read_checkpoint(const std::string& path, const std::string& 
             v = static_cast<std::remove_reference_t<decltype(v)>>(x[0]);
           });
   s.raw_rows = r.read_doubles(kS + "raw_rows");
+  if (!r.has(kSp + "measures_recorded")) {  // written before 2026-12-22: 12 columns, no ed_s, ed_r
+    constexpr std::size_t kOld = 12;
+    std::vector<double> w;
+    for (std::size_t k = 0; k + kOld <= s.raw_rows.size(); k += kOld) {
+      w.insert(w.end(), s.raw_rows.begin() + k, s.raw_rows.begin() + k + kOld);
+      w.insert(w.end(), {0.0, 0.0});
+    }
+    s.raw_rows = std::move(w);
+  }
   s.pos = unflat(r.read_doubles(kS + "pos"));
   s.vel = unflat(r.read_doubles(kS + "vel"));
   s.omg = unflat(r.read_doubles(kS + "omg"));

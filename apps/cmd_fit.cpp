@@ -108,7 +108,7 @@ int cmd_fit(int argc, char** argv) {
        "CSV of measured rates (columns case, feed_diameter_mm, k_per_min; e.g. cases/kotake/measured_rates.csv)")
       ("residual", po::value<std::string>(&residual)->default_value(residual),
        "relative: (k_pred - k_meas)/k_meas (default; every mill weighs the same); absolute: k_pred - k_meas in 1/min (the paper)")
-      ("energy", po::value<std::string>(&energy)->default_value(energy), "dissipated (E_d) or collision (E_coll)")
+      ("energy", po::value<std::string>(&energy)->default_value(energy), "energy measure: dissipated (E_d), collision (E_coll) or dissipated_friction (E_d + sliding + rolling work)")
       ("f-bounds", po::value<std::vector<double>>(&fb)->multitoken(), "bounds on f_Mat, kg/(J m) (default 1e-3 1e3)")
       ("x-bounds", po::value<std::vector<double>>(&tb)->multitoken(), "bounds on xE_m,min, J m/kg (default 0 10)")
       ("start", po::value<std::vector<double>>(&start)->multitoken(), "start f_Mat xE_m,min (default: literature 0.945 0.1)")
@@ -138,9 +138,7 @@ int cmd_fit(int argc, char** argv) {
   if (residual == "relative") opt.residual = coupling::Residual::Relative;
   else if (residual == "absolute") opt.residual = coupling::Residual::Absolute;
   else throw std::runtime_error("--residual must be relative or absolute, not '" + residual + "'");
-  if (energy != "dissipated" && energy != "collision")
-    throw std::runtime_error("--energy must be dissipated or collision, not '" + energy + "'");
-  const auto measure = energy == "collision" ? dem::EnergyMeasure::Collision : dem::EnergyMeasure::Dissipated;
+  const auto measure = app::measure_of(energy);  // throws, naming the allowed measures
   opt.f_lo = fb[0]; opt.f_hi = fb[1]; opt.t_lo = tb[0]; opt.t_hi = tb[1];
   opt.start = {start[0], start[1]};
   opt.grid_points = grid;
@@ -156,6 +154,7 @@ int cmd_fit(int argc, char** argv) {
     const auto& row = match(rows, std::filesystem::path(file).stem().string(), given, file);
     const io::H5Reader h(file);
     const dem::Spectrum s = app::read_spectrum(h);
+    app::require_measure(s, measure, file);
     int cls = -1;
     double bestd = 1e300;
     for (int c = 0; c < s.n_classes; ++c) {

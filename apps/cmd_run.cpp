@@ -139,6 +139,7 @@ int cmd_run(int argc, char** argv) {
   if (const int rc = app::run_mill_checkpointed(c, scene, dem_hooks("initial DEM"), opt.threads, out, resume, cks, "run", r0);
       rc != 0)
     return rc;
+  app::require_measure(r0.spectrum, cs.options.measure, "the run (resumed from a checkpoint)");
   const coupling::RateResult k0 = coupling::breakage_rates(r0.spectrum, cs.constants, cs.options);
   const coupling::GridRates g0 = coupling::rates_for_grid(r0.spectrum, x, cs.constants, cs.options);
 

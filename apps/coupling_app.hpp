@@ -17,6 +17,24 @@
 
 namespace millsim::app {
 
+// The energy measures by name (dem/spectrum.hpp: kMeasureNames; docs/case/coupling.md).
+inline const char* measure_name(dem::EnergyMeasure m) { return dem::kMeasureNames[static_cast<int>(m)]; }
+inline std::vector<std::string> measure_choices() { return {dem::kMeasureNames.begin(), dem::kMeasureNames.end()}; }
+inline dem::EnergyMeasure measure_of(const std::string& name) {
+  for (int m = 0; m < dem::kNumMeasures; ++m)
+    if (name == dem::kMeasureNames[m]) return static_cast<dem::EnergyMeasure>(m);
+  std::string all;
+  for (const char* n : dem::kMeasureNames) all += std::string(all.empty() ? "" : ", ") + n;
+  throw std::runtime_error("energy measure '" + name + "' is not one of: " + all);
+}
+// A spectrum read from `file` must have recorded `m` (files before 2026-12-22 lack the third).
+inline void require_measure(const dem::Spectrum& s, dem::EnergyMeasure m, const std::string& file) {
+  if (!s.has(m))
+    throw std::runtime_error(file + ": its spectrum has no '" + measure_name(m) +
+                             "' measure (written before the friction channels, 2026-12-22): rerun the DEM, "
+                             "or choose coupling.energy = dissipated or collision");
+}
+
 // [coupling] section: Vogel-Peukert constants (literature defaults, science.md §2, or a
 // material file), energy measure, confidence level.
 struct CouplingSettings {
@@ -42,17 +60,17 @@ inline CouplingSettings read_coupling(const io::Case& c) {
     s.constants.xe_min = c.get_double("coupling.xe_min", s.constants.xe_min, io::Range::nonneg());
     if (c.has("coupling.f_mat") || c.has("coupling.xe_min")) s.constants_source = c.path() + " [coupling]";
   }
-  const std::string e = c.get_choice("coupling.energy", "dissipated", {"dissipated", "collision"});
-  s.options.measure = e == "collision" ? dem::EnergyMeasure::Collision : dem::EnergyMeasure::Dissipated;
+  const std::string e = c.get_choice("coupling.energy", "dissipated", measure_choices());
+  s.options.measure = measure_of(e);
   s.options.confidence = c.get_double("coupling.confidence", 0.95, io::Range::open(0.0, 1.0));
   return s;
 }
 
-inline const char* measure_name(dem::EnergyMeasure m) { return dem::kMeasureNames[static_cast<int>(m)]; }
 
 // ---- Spectrum <-> HDF5. Layout under `group` (default /dem/spectrum), dims as in
-// dem/spectrum.hpp: impacts, energy [W][2][C][3][L]; overflow_/underflow_ impacts, energy
-// [W][2][C][3]; contacts, ed_normal, ed_tangential [W][C][3]; window_time [W]; class_size,
+// dem/spectrum.hpp: impacts, energy [W][3][C][3][L]; overflow_/underflow_ impacts, energy
+// [W][3][C][3] (files before 2026-12-22: [W][2]...); contacts, ed_normal, ed_tangential,
+// ed_sliding, ed_rolling [W][C][3]; measures_recorded; window_time [W]; class_size,
 // class_mass [C]; class_count [C] (int); e_top, log2_ratio (scalars); feed_feed_charge.
 inline void write_spectrum(io::H5Writer& h, const dem::Spectrum& s, const std::string& g = "/dem/spectrum") {
   using U = std::uint64_t;
@@ -66,6 +84,9 @@ inline void write_spectrum(io::H5Writer& h, const dem::Spectrum& s, const std::s
   h.write(g + "/contacts", s.contacts, {W, C, T}, "1");
   h.write(g + "/ed_normal", s.ed_normal, {W, C, T}, "J");
   h.write(g + "/ed_tangential", s.ed_tangential, {W, C, T}, "J");
+  h.write(g + "/ed_sliding", s.ed_sliding, {W, C, T}, "J");
+  h.write(g + "/ed_rolling", s.ed_rolling, {W, C, T}, "J");
+  h.write(g + "/measures_recorded", std::vector<std::int64_t>{s.measures_recorded}, {}, "1");
   h.write(g + "/window_time", s.window_time, {}, "s");
   h.write(g + "/class_size", s.class_size, {}, "m");
   h.write(g + "/class_mass", s.class_mass, {}, "kg");
@@ -80,29 +101,41 @@ inline dem::Spectrum read_spectrum(const io::H5Reader& r, const std::string& g =
   if (!r.has(g + "/impacts")) throw io::H5Error(r.path() + ": no spectrum (" + g + "/impacts)");
   std::vector<std::uint64_t> d;
   auto impacts = r.read_doubles(g + "/impacts", &d);
-  if (d.size() != 5 || d[1] != dem::kNumMeasures || d[3] != dem::kNumContactTypes)
+  // Files written before the friction channels (2026-12-22) have 2 measures: widened, the
+  // third unrecorded (measures_recorded = 2; require_measure).
+  if (d.size() != 5 || (d[1] != dem::kNumMeasures && d[1] != 2) || d[3] != dem::kNumContactTypes)
     throw io::H5Error(r.path() + ": " + g + "/impacts is not [window][measure][class][type][bin]");
+  const std::size_t m_file = d[1];
   dem::Spectrum s;
   s.bins.n_bins = static_cast<int>(d[4]);
   if (r.has(g + "/e_top")) s.bins.e_top = r.read_double(g + "/e_top");
   if (r.has(g + "/log2_ratio")) s.bins.log2_ratio = r.read_double(g + "/log2_ratio");
   s.resize(static_cast<int>(d[0]), static_cast<int>(d[2]));
-  s.impacts = std::move(impacts);
-  auto need = [&](const std::string& name, std::vector<double>& out) {
+  s.measures_recorded = static_cast<int>(m_file);
+  if (r.has(g + "/measures_recorded")) s.measures_recorded = static_cast<int>(r.read_ints(g + "/measures_recorded").at(0));
+  const std::size_t W = d[0];
+  auto widen = [&](std::vector<double> v) {
+    return m_file == dem::kNumMeasures ? v : dem::widen_measures(v, W, m_file, v.size() / (W * m_file));
+  };
+  s.impacts = widen(std::move(impacts));
+  auto need = [&](const std::string& name, std::vector<double>& out, bool per_measure = false) {
     std::vector<double> v = r.read_doubles(g + "/" + name);
+    if (per_measure) v = widen(std::move(v));
     if (v.size() != out.size())
       throw io::H5Error(r.path() + ": " + g + "/" + name + " has " + std::to_string(v.size()) +
                         " values, expected " + std::to_string(out.size()));
     out = std::move(v);
   };
-  need("energy", s.energy);
-  need("overflow_impacts", s.overflow_impacts);
-  need("overflow_energy", s.overflow_energy);
-  need("underflow_impacts", s.underflow_impacts);
-  need("underflow_energy", s.underflow_energy);
+  need("energy", s.energy, true);
+  need("overflow_impacts", s.overflow_impacts, true);
+  need("overflow_energy", s.overflow_energy, true);
+  need("underflow_impacts", s.underflow_impacts, true);
+  need("underflow_energy", s.underflow_energy, true);
   if (r.has(g + "/contacts")) need("contacts", s.contacts);
   if (r.has(g + "/ed_normal")) need("ed_normal", s.ed_normal);
   if (r.has(g + "/ed_tangential")) need("ed_tangential", s.ed_tangential);
+  if (r.has(g + "/ed_sliding")) need("ed_sliding", s.ed_sliding);
+  if (r.has(g + "/ed_rolling")) need("ed_rolling", s.ed_rolling);
   need("window_time", s.window_time);
   need("class_size", s.class_size);
   need("class_mass", s.class_mass);

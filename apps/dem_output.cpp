@@ -103,7 +103,8 @@ void write_dem_result(io::H5Writer& h, const dem::RunResult& r, const dem::Scene
                        dem::kEventColumns, "mixed");
     h.attr("/dem/events", "columns",
            "t_start[s], t_end[s], type[0 feed_feed,1 feed_media,2 feed_vessel], id_a, id_b[-1-slot: wall], "
-           "species_a, species_b[-1: wall], ed_normal[J], ed_tangential[J], e_coll[J], f_peak[N], d_peak[m]");
+           "species_a, species_b[-1: wall], ed_normal[J], ed_tangential[J], e_coll[J], f_peak[N], d_peak[m], "
+           "ed_sliding[J], ed_rolling[J]");
   }
 }
 
@@ -123,12 +124,15 @@ std::string dem_summary(const dem::RunResult& r, const dem::Scene& scene) {
      << ", sliding " << fmt("%.4g", g.d_sliding) << ", rolling " << fmt("%.4g", g.d_rolling)
      << ") + change of mechanical energy " << fmt("%.4g", g.delta_mechanical()) << " J; residual "
      << fmt("%.2e", g.relative_residual()) << " (relative)\n";
-  os << "class  size_mm  type         contacts/s  impacts/particle/s  E_d rate/particle [W]  mean E_d [J]\n";
+  os << "class  size_mm  type         contacts/s  impacts/particle/s  E_d rate/particle [W]  mean E_d [J]"
+        "  friction rate/particle [W]\n";
   for (int c = 0; c < s.n_classes; ++c)
     for (int t = 0; t < dem::kNumContactTypes; ++t) {
-      double contacts = 0, impacts = 0, energy = 0;
+      double contacts = 0, impacts = 0, energy = 0, friction = 0;
       for (int w = 0; w < s.n_windows; ++w) {
-        contacts += s.contacts[s.contact_index(w, c, static_cast<dem::ContactType>(t))];
+        const auto ci = s.contact_index(w, c, static_cast<dem::ContactType>(t));
+        contacts += s.contacts[ci];
+        friction += s.ed_sliding[ci] + s.ed_rolling[ci];
         const auto ti = s.type_index(w, dem::EnergyMeasure::Dissipated, c, static_cast<dem::ContactType>(t));
         impacts += s.overflow_impacts[ti] + s.underflow_impacts[ti];
         energy += s.overflow_energy[ti] + s.underflow_energy[ti];
@@ -140,10 +144,10 @@ std::string dem_summary(const dem::RunResult& r, const dem::Scene& scene) {
       }
       const double np = static_cast<double>(s.class_count[c]);
       char line[200];
-      std::snprintf(line, sizeof line, "%5d  %7.3f  %-11s  %10.4g  %18.4g  %21.4g  %12.4g\n", c + 1,
+      std::snprintf(line, sizeof line, "%5d  %7.3f  %-11s  %10.4g  %18.4g  %21.4g  %12.4g  %26.4g\n", c + 1,
                     s.class_size[c] * 1e3, dem::kContactTypeNames[t], ts > 0 ? contacts / ts : 0.0,
                     ts > 0 && np > 0 ? impacts / (np * ts) : 0.0, ts > 0 && np > 0 ? energy / (np * ts) : 0.0,
-                    impacts > 0 ? energy / impacts : 0.0);
+                    impacts > 0 ? energy / impacts : 0.0, ts > 0 && np > 0 ? friction / (np * ts) : 0.0);
       os << line;
     }
   os << "timing [s]: insert " << fmt("%.2f", r.wall.insert) << ", settle " << fmt("%.2f", r.wall.settle)
@@ -161,7 +165,7 @@ void write_impact_result(io::H5Writer& h, const dem::ImpactResult& r, const dem:
     h.attr("/impact/events", "columns",
            "t_start[s], t_end[s], type[0 feed_feed,1 feed_media,2 feed_vessel,3 media_media,4 media_vessel], "
            "id_a, id_b[-1-slot: wall], species_a, species_b[-1: wall], ed_normal[J], ed_tangential[J], "
-           "e_coll[J], f_peak[N], d_peak[m]");
+           "e_coll[J], f_peak[N], d_peak[m], ed_sliding[J], ed_rolling[J]");
   }
   auto states = [&](const std::vector<dem::BodyState>& b, const std::string& g) {
     std::vector<double> x, v, w;
@@ -199,13 +203,14 @@ std::string impact_summary(const dem::ImpactResult& r, const dem::Scene& scene) 
      << r.events.size() << " contacts\n";
   const std::size_t show = std::min<std::size_t>(r.events.size(), 200);
   if (show > 0)
-    os << "body_a        body_b        E_d [J]       E_d,n [J]     E_coll [J]    duration [s]  peak overlap [m]  peak force [N]\n";
+    os << "body_a        body_b        E_d [J]       E_d,n [J]     E_coll [J]    duration [s]  peak overlap [m]  peak force [N]"
+          "  sliding [J]   rolling [J]\n";
   for (std::size_t k = 0; k < show; ++k) {
     const auto& e = r.events[k];
     char line[256];
-    std::snprintf(line, sizeof line, "%-12s  %-12s  %12.5e  %12.5e  %12.5e  %12.5e  %16.5e  %14.5e\n",
+    std::snprintf(line, sizeof line, "%-12s  %-12s  %12.5e  %12.5e  %12.5e  %12.5e  %16.5e  %14.5e  %12.5e  %12.5e\n",
                   body_name(e.id_a, e.sp_a).c_str(), body_name(e.id_b < 0 ? -1 : e.id_b, e.sp_b).c_str(),
-                  e.ed_n + e.ed_t, e.ed_n, e.e_coll, e.t_end - e.t_start, e.d_peak, e.f_peak);
+                  e.ed_n + e.ed_t, e.ed_n, e.e_coll, e.t_end - e.t_start, e.d_peak, e.f_peak, e.ed_s, e.ed_r);
     os << line;
   }
   if (r.events.size() > show) os << "... " << r.events.size() - show << " more in the output file\n";

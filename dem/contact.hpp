@@ -28,7 +28,9 @@ namespace millsim::dem {
 
 // One step of a touching contact. n: unit normal from b to a; delta > 0 overlap; vrel:
 // velocity of a's contact point minus b's (half-step velocities); dt step. Updates the
-// history and returns forces. acc gets the damping/sliding work of this step.
+// history and returns forces. acc gets the damping/sliding work of this step, and the log lh
+// (Log kernels) the contact's channels: normal, tangential damping, sliding (the rolling
+// resistance is booked by the caller, which has the spins: log_rolling, contact_records.hpp).
 template <class F>
 [[gnu::always_inline]] inline ContactOut eval_contact(const PairParams& p, const Vec3& n, double delta, const Vec3& vrel,
                                double dt, double t, ContactHist& h, LogHist* lh, EnergyAcc& acc) {
@@ -56,7 +58,7 @@ template <class F>
   ContactOut out;
   out.fn = fn;
   out.force = fn * n;
-  double wdt = 0.0;
+  double wdt = 0.0, wsl = 0.0;
   if constexpr (F::tangential) {
     const TangentialSpring ts =
         tangential_spring(n.x, n.y, n.z, vrel.x, vrel.y, vrel.z, vn, h.spring.x, h.spring.y, h.spring.z, dt);
@@ -66,8 +68,9 @@ template <class F>
                          h.ut_prev, dt);
     h.spring = Vec3{tf.sx, tf.sy, tf.sz};
     wdt = tf.wdt;
+    wsl = tf.wsl;
     acc.d_tangential += wdt;
-    acc.d_sliding += tf.wsl;
+    acc.d_sliding += wsl;
     h.ftd_prev = Vec3{tf.tdx, tf.tdy, tf.tdz};
     h.fts_prev = Vec3{tf.tsx, tf.tsy, tf.tsz};
     h.ut_prev = tf.ut;
@@ -77,6 +80,7 @@ template <class F>
   if constexpr (F::log) {
     lh->ed_n += ns.wd;
     lh->ed_t += wdt;
+    lh->ed_s += wsl;
     lh->f_peak = std::max(lh->f_peak, fn);  // = (f_peak < fn ? fn : f_peak): no branch
     lh->d_peak = std::max(lh->d_peak, delta);
   }
@@ -91,16 +95,18 @@ template <class F>
   const double vn = dot(vrel, n);
   const double wdn = F::law::end(h.fnd_prev, h.un, vn, dt);
   acc.d_normal += wdn;
-  double wdt = 0.0;
+  double wdt = 0.0, wsl = 0.0;
   if constexpr (F::tangential) {
     const Vec3 vt = vrel - vn * n;
     wdt = -0.5 * dot(h.ftd_prev, vt) * dt;
+    wsl = -0.5 * dot(h.fts_prev, vt) * dt + h.ut_prev;
     acc.d_tangential += wdt;
-    acc.d_sliding += -0.5 * dot(h.fts_prev, vt) * dt + h.ut_prev;
+    acc.d_sliding += wsl;
   }
   if constexpr (F::log) {
     lh->ed_n += wdn;
     lh->ed_t += wdt;
+    lh->ed_s += wsl;
   }
   h.touching = 0;
 }

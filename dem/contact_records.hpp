@@ -3,6 +3,7 @@
 // a contact carries from step to step (ContactHist), its impact-log record (LogHist), the
 // per-thread energy sums (EnergyAcc) and the compile-time effect set of a kernel (Flags).
 // Plain structs; contact.hpp and the batched loops (dem/step/pair_batch.hpp) fill them.
+#include <cmath>
 #include <cstdint>
 
 #include "dem/law_viscous.hpp"
@@ -62,14 +63,29 @@ struct alignas(64) ContactHist {
 };
 static_assert(sizeof(ContactHist) == 128, "ContactHist: two cache lines");
 
-// Impact-log state of a contact (only touched by Log kernels).
-struct LogHist {
-  double ed_n = 0, ed_t = 0;  // damping work, Eq. 18, J
+// Impact-log state of a contact (only touched by Log kernels): its energy channels, each the
+// work of one part of the contact force over the contact (trapezoid, contact.hpp), J.
+// 64 bytes, one cache line.
+struct alignas(64) LogHist {
+  double ed_n = 0, ed_t = 0;  // normal law's loss and tangential damping work (Eq. 18, §4b)
   double e_coll = 0;          // Eqs. 16-17, J
   double f_peak = 0;          // N
   double d_peak = 0;          // m
   double t_start = 0;         // s
+  double ed_s = 0;            // Coulomb sliding work (the tangential spring's work less its energy)
+  double ed_r = 0;            // rolling-resistance work (Eq. 15): mu_r |F_n| (R_a |w_a| + R_b |w_b|) dt
 };
+static_assert(sizeof(LogHist) == 64, "LogHist: one cache line");
+
+// The rolling-resistance work of one step of a contact, booked into its log (Eq. 15, type A).
+// Part D applies to each body the torque mu_r |F_n| R opposing its own spin, so a contact's
+// share of the bodies' rolling loss is mu_r |F_n| (R_a |w_a| + R_b |w_b|) dt; here at the
+// half-step spins the force loop sees (the ledger's sum, part D, takes the full-step ones:
+// the two differ by O(dt) per step, a diagnostic's round-off, not the motion's).
+[[gnu::always_inline]] inline void log_rolling(LogHist& l, double mu_r_fn, const Vec3& wa, double ra,
+                                               const Vec3& wb, double rb, double dt) {
+  l.ed_r += mu_r_fn * (ra * std::sqrt(dot(wa, wa)) + rb * std::sqrt(dot(wb, wb))) * dt;
+}
 
 // Per-thread energy accumulators (J). Aligned to a cache line: the threads' accumulators sit
 // side by side in a vector, and sharing a line would make every contact's update a cache miss

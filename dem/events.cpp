@@ -20,7 +20,7 @@ namespace millsim::dem {
 void append_event_row(std::vector<double>& rows, const ContactEvent& e) {
   const double r[kEventColumns] = {e.t_start, e.t_end, double(e.type), double(e.id_a),
                                    double(e.id_b), double(e.sp_a), double(e.sp_b), e.ed_n,
-                                   e.ed_t, e.e_coll, e.f_peak, e.d_peak};
+                                   e.ed_t, e.e_coll, e.f_peak, e.d_peak, e.ed_s, e.ed_r};
   rows.insert(rows.end(), r, r + kEventColumns);
 }
 
@@ -101,17 +101,21 @@ void Simulation::bin_event(const ContactEvent& e) {
   Spectrum& sp = *spec_;
   int w = static_cast<int>((e.t_end - t_sample0_) / window_len_);
   w = std::clamp(w, 0, sp.n_windows - 1);
-  const double ed = e.ed_n + e.ed_t;
+  const double ed = e.ed_n + e.ed_t;            // E_d (Eq. 18)
+  const double edf = ed + (e.ed_s + e.ed_r);    // E_d plus the friction work
   const auto type = static_cast<ContactType>(e.type);
   auto charge = [&](int c, double share) {
     sp.add_impact(w, EnergyMeasure::Dissipated, c, type, share * ed);
     sp.add_impact(w, EnergyMeasure::Collision, c, type, share * e.e_coll);
+    sp.add_impact(w, EnergyMeasure::DissipatedFriction, c, type, share * edf);
   };
   auto count = [&](int c) {
     const std::size_t k = sp.contact_index(w, c, type);
     sp.contacts[k] += 1;
     sp.ed_normal[k] += e.ed_n;
     sp.ed_tangential[k] += e.ed_t;
+    sp.ed_sliding[k] += e.ed_s;
+    sp.ed_rolling[k] += e.ed_r;
   };
   if (type == ContactType::FeedFeed) {
     const int ca = feed_class_[e.sp_a], cb = feed_class_[e.sp_b];
@@ -150,9 +154,7 @@ void Simulation::flush_open_contacts() {
       const PairParams& p = pp_[spc_[i] * ns_ + spc_[j]];
       if (p.log_type < 0 || lp == nullptr) return;
       const LogHist& l = *lp;
-      emit(0, {l.t_start, t_, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak, id_[i], id_[j],
-               static_cast<std::int16_t>(spc_[i]), static_cast<std::int16_t>(spc_[j]),
-               static_cast<std::int16_t>(p.log_type)});
+      emit(0, make_event(l, t_, id_[i], id_[j], spc_[i], spc_[j], p.log_type));
     });
   const std::size_t ns = static_cast<std::size_t>(nslots_);
   for_each_wall_slot(wmask_.data(), wmask_.size(), ns, [&](std::size_t k) {
@@ -162,8 +164,7 @@ void Simulation::flush_open_contacts() {
     const PairParams& p = wp_[spc_[i] * n_wall_types_ + wt];
     if (p.log_type < 0) return;
     const LogHist& l = wlog_[k];
-    emit(0, {l.t_start, t_, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak, id_[i], -1 - q,
-             static_cast<std::int16_t>(spc_[i]), -1, static_cast<std::int16_t>(p.log_type)});
+    emit(0, make_event(l, t_, id_[i], -1 - q, spc_[i], -1, p.log_type));
   });
 }
 

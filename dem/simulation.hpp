@@ -31,14 +31,21 @@ namespace millsim::dem {
 struct ContactEvent {
   double t_start = 0, t_end = 0;
   double ed_n = 0, ed_t = 0, e_coll = 0, f_peak = 0, d_peak = 0;
+  double ed_s = 0, ed_r = 0;  // Coulomb sliding and rolling-resistance work (LogHist), J
   std::int32_t id_a = 0;   // particle id of body a
   std::int32_t id_b = 0;   // particle id of body b, or -1 - wall slot for a wall
   std::int16_t sp_a = 0, sp_b = -1;  // species (-1: wall)
   std::int16_t type = 0;   // ContactType 0..2, or kLogMediaMedia / kLogMediaVessel
 };
-inline constexpr int kEventColumns = 12;
+// The event of a logged contact that ended at t_end, from its log record.
+inline ContactEvent make_event(const LogHist& l, double t_end, std::int32_t id_a, std::int32_t id_b, int sp_a,
+                               int sp_b, int type) {
+  return {l.t_start, t_end, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak, l.ed_s, l.ed_r, id_a, id_b,
+          static_cast<std::int16_t>(sp_a), static_cast<std::int16_t>(sp_b), static_cast<std::int16_t>(type)};
+}
+inline constexpr int kEventColumns = 14;
 // Row layout of raw events: t_start, t_end, type, id_a, id_b, species_a, species_b, ed_n,
-// ed_t, e_coll, f_peak, d_peak.
+// ed_t, e_coll, f_peak, d_peak, ed_s, ed_r (the last two since 2026-12-22).
 void append_event_row(std::vector<double>& rows, const ContactEvent& e);
 
 // Wall slots of a particle: 0 shell, 1 cap z-, 2 cap z+, 3-4 lifters (mill), then planes.

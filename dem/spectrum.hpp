@@ -25,10 +25,18 @@ inline constexpr int kNumContactTypes = 3;
 inline constexpr std::array<const char*, kNumContactTypes> kContactTypeNames = {
     "feed_feed", "feed_media", "feed_vessel"};
 
-// Which energy of a contact is binned.
-enum class EnergyMeasure : int { Dissipated = 0, Collision = 1 };  // E_d (Eq. 18), E_coll (Eq. 16-17)
-inline constexpr int kNumMeasures = 2;
-inline constexpr std::array<const char*, kNumMeasures> kMeasureNames = {"dissipated", "collision"};
+// Which energy of a contact is binned (coupling.energy; docs/case/coupling.md):
+//   dissipated           E_d: the normal law's loss and the tangential damping work (Eq. 18;
+//                        for a hysteretic law the loop area, §4b) — the study's measure
+//   collision            E_coll = 1/2 m_R v_n^2 at first touch (Eqs. 16-17)
+//   dissipated_friction  E_d plus the Coulomb sliding and rolling-resistance work of the
+//                        contact: every loss of the contact force over the contact
+// The order is the file layout's: files written before 2026-12-22 hold the first two only
+// (Spectrum::measures_recorded = 2).
+enum class EnergyMeasure : int { Dissipated = 0, Collision = 1, DissipatedFriction = 2 };
+inline constexpr int kNumMeasures = 3;
+inline constexpr std::array<const char*, kNumMeasures> kMeasureNames = {"dissipated", "collision",
+                                                                       "dissipated_friction"};
 
 struct BinSpec {
   int n_bins = 1800;                       // L
@@ -77,6 +85,12 @@ struct Spectrum {
   // summed over those contacts (J), for the ledger and the E_d split.
   std::vector<double> contacts;
   std::vector<double> ed_normal, ed_tangential;
+  // [window][class][type] — the Coulomb sliding and rolling-resistance work of those contacts
+  // (J; zero in files written before 2026-12-22).
+  std::vector<double> ed_sliding, ed_rolling;
+  // How many of the measures (in kMeasureNames' order) the run recorded: kNumMeasures, or 2
+  // for a file written before the friction channels (its dissipated_friction bins are empty).
+  int measures_recorded = kNumMeasures;
 
   void resize(int windows, int classes) {
     n_windows = windows;
@@ -94,6 +108,8 @@ struct Spectrum {
     contacts.assign(nc, 0.0);
     ed_normal.assign(nc, 0.0);
     ed_tangential.assign(nc, 0.0);
+    ed_sliding.assign(nc, 0.0);
+    ed_rolling.assign(nc, 0.0);
     window_time.assign(windows, 0.0);
     class_size.resize(classes);
     class_mass.resize(classes);
@@ -115,6 +131,7 @@ struct Spectrum {
     for (double t : window_time) s += t;
     return s;
   }
+  bool has(EnergyMeasure m) const { return static_cast<int>(m) < measures_recorded; }
   // Record one impact charged to a feed particle of class c (energy e in J).
   void add_impact(int w, EnergyMeasure m, int c, ContactType t, double e) {
     const int l = bins.index(e);
@@ -127,5 +144,17 @@ struct Spectrum {
     }
   }
 };
+
+// An array of a file with `m_old` measures per window ([window][measure][rest], `rest` values
+// a measure) in the layout of kNumMeasures, the measures it lacks zero.
+inline std::vector<double> widen_measures(const std::vector<double>& v, std::size_t windows, std::size_t m_old,
+                                          std::size_t rest) {
+  std::vector<double> out(windows * kNumMeasures * rest, 0.0);
+  for (std::size_t w = 0; w < windows; ++w)
+    for (std::size_t m = 0; m < m_old; ++m)
+      for (std::size_t r = 0; r < rest; ++r)
+        out[(w * kNumMeasures + m) * rest + r] = v[(w * m_old + m) * rest + r];
+  return out;
+}
 
 }  // namespace millsim::dem

@@ -559,9 +559,7 @@ void Simulation::end_unmatched(bool logging) {
     });
     const PairParams& p = pp_[spc_[i] * ns_ + spc_[j]];
     if (logging && p.log_type >= 0) {
-      tev_[0].push_back({l.t_start, t_rebuild_, l.ed_n, l.ed_t, l.e_coll, l.f_peak,
-                         l.d_peak, c.id_a, c.id_b, static_cast<std::int16_t>(spc_[i]),
-                         static_cast<std::int16_t>(spc_[j]), static_cast<std::int16_t>(p.log_type)});
+      tev_[0].push_back(make_event(l, t_rebuild_, c.id_a, c.id_b, spc_[i], spc_[j], p.log_type));
       tkey_[0].push_back(kKeyRebuild | tkey_[0].size());
     }
   }

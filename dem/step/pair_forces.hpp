@@ -217,10 +217,7 @@ void Simulation::pair_forces(int tid, double t) {
             const PairParams& p = lpp[static_cast<std::size_t>(lsp[i]) * lns + lsp[j]];
             if (p.log_type >= 0) {
               const LogHist& l = ll[q];
-              tev_[tid].push_back({l.t_start, t, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak,
-                                   id_[i], id_[j], static_cast<std::int16_t>(lsp[i]),
-                                   static_cast<std::int16_t>(lsp[j]),
-                                   static_cast<std::int16_t>(p.log_type)});
+              tev_[tid].push_back(make_event(l, t, id_[i], id_[j], lsp[i], lsp[j], p.log_type));
               keys.push_back(kKeyPair | static_cast<std::uint64_t>(k));
             }
           }
@@ -248,6 +245,7 @@ void Simulation::pair_forces(int tid, double t) {
         const double mr = pm[m]->mu_r * std::fabs(S.fn[m]);
         ra.rolli += mr * ri;
         rj_roll = mr * rj;
+        if constexpr (F::log) log_rolling(ll[q], mr, lw[i], ri, lw[j], rj, dt);
       }
       if (!direct && shared[j]) [[unlikely]] {
         log_to(j, -force, -tj, rj_roll);  // (a - b is a + (-b): the same bits in the replay)

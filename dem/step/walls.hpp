@@ -131,9 +131,7 @@ void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double
         if constexpr (F::log) {
           if (p.log_type >= 0) {
             const LogHist& l = wl[slot];
-            tev_[tid].push_back({l.t_start, t, l.ed_n, l.ed_t, l.e_coll, l.f_peak, l.d_peak,
-                                 id_[i], -1 - slot, static_cast<std::int16_t>(s), -1,
-                                 static_cast<std::int16_t>(p.log_type)});
+            tev_[tid].push_back(make_event(l, t, id_[i], -1 - slot, s, -1, p.log_type));
             tkey_[tid].push_back(wall_key(i, slot));
           }
         }
@@ -149,7 +147,10 @@ void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double
     if (drum) acc.torque += cross(rc, o.force).z * dt_;  // ∫ torque dt
     f += o.force;
     if constexpr (F::tangential) tq -= r * cross(n, o.ft);
-    if constexpr (F::rolling) roll += p.mu_r * std::fabs(o.fn) * r;
+    if constexpr (F::rolling) {
+      roll += p.mu_r * std::fabs(o.fn) * r;
+      if constexpr (F::log) log_rolling(wl[slot], p.mu_r * std::fabs(o.fn), w, r, Vec3{}, 0.0, dt_);
+    }
   };
   int base = 0;
   if (scene_.mill.enabled) {
@@ -268,10 +269,7 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
         mask &= ~(1u << c.slot);
         if constexpr (F::log) {
           if (c.p->log_type >= 0) {
-            tev_[tid].push_back({lh->t_start, t, lh->ed_n, lh->ed_t, lh->e_coll, lh->f_peak,
-                                 lh->d_peak, id_[c.i], -1 - c.slot,
-                                 static_cast<std::int16_t>(spc_[c.i]), -1,
-                                 static_cast<std::int16_t>(c.p->log_type)});
+            tev_[tid].push_back(make_event(*lh, t, id_[c.i], -1 - c.slot, spc_[c.i], -1, c.p->log_type));
             tkey_[tid].push_back(wall_key(c.i, c.slot));
           }
         }
@@ -288,7 +286,10 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
       f += force;
       const double r = rad_[c.i];
       if constexpr (F::tangential) tq -= r * Vec3{S.cx[u], S.cy[u], S.cz[u]};  // r (n x ft)
-      if constexpr (F::rolling) roll += c.p->mu_r * std::fabs(S.fn[u]) * r;
+      if constexpr (F::rolling) {
+        roll += c.p->mu_r * std::fabs(S.fn[u]) * r;
+        if constexpr (F::log) log_rolling(*lh, c.p->mu_r * std::fabs(S.fn[u]), omg_[c.i], r, Vec3{}, 0.0, dt);
+      }
     }
     flush();
     ba.done();

@@ -27,3 +27,9 @@ add_executable(test_progress test_progress.cpp)
 millsim_target_defaults(test_progress)
 target_link_libraries(test_progress PRIVATE millsim_io GTest::gtest_main)
 gtest_discover_tests(test_progress PROPERTIES LABELS "apps")
+
+# The spectrum's file layout, today's and the one before the friction channels.
+add_executable(test_spectrum_file test_spectrum_file.cpp)
+millsim_target_defaults(test_spectrum_file)
+target_link_libraries(test_spectrum_file PRIVATE millsim_io millsim_coupling GTest::gtest_main)
+gtest_discover_tests(test_spectrum_file PROPERTIES LABELS "apps")
