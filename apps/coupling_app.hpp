@@ -27,12 +27,20 @@ inline dem::EnergyMeasure measure_of(const std::string& name) {
   for (const char* n : dem::kMeasureNames) all += std::string(all.empty() ? "" : ", ") + n;
   throw std::runtime_error("energy measure '" + name + "' is not one of: " + all);
 }
-// A spectrum read from `file` must have recorded `m` (files before 2026-12-22 lack the third).
+// coupling.energy = dissipated_friction needs the DEM to book the friction channels: checked
+// before the DEM runs (c: the case, for the error naming its file and key).
+inline void check_measure_effects(const io::Case& c, const dem::EnergyMeasure m, bool friction_log) {
+  if (m == dem::EnergyMeasure::DissipatedFriction && !friction_log)
+    c.fail("coupling.energy", "\"dissipated_friction\" needs the effect \"friction_log\" in dem.effects "
+                              "(the per-contact sliding and rolling work)");
+}
+// A spectrum read from `file` must have recorded `m` (dissipated_friction: a run with the effect
+// friction_log, after 2026-12-22).
 inline void require_measure(const dem::Spectrum& s, dem::EnergyMeasure m, const std::string& file) {
   if (!s.has(m))
     throw std::runtime_error(file + ": its spectrum has no '" + measure_name(m) +
-                             "' measure (written before the friction channels, 2026-12-22): rerun the DEM, "
-                             "or choose coupling.energy = dissipated or collision");
+                             "' measure (the DEM ran without the effect friction_log, or before 2026-12-22): "
+                             "rerun it with friction_log in dem.effects, or choose dissipated or collision");
 }
 
 // [coupling] section: Vogel-Peukert constants (literature defaults, science.md §2, or a

@@ -29,8 +29,9 @@ namespace millsim::dem {
 // One step of a touching contact. n: unit normal from b to a; delta > 0 overlap; vrel:
 // velocity of a's contact point minus b's (half-step velocities); dt step. Updates the
 // history and returns forces. acc gets the damping/sliding work of this step, and the log lh
-// (Log kernels) the contact's channels: normal, tangential damping, sliding (the rolling
-// resistance is booked by the caller, which has the spins: log_rolling, contact_records.hpp).
+// (Log kernels) the contact's channels: normal, tangential damping and (Channels) sliding; the
+// rolling resistance is booked by the caller, which has the spins (log_rolling,
+// contact_records.hpp).
 template <class F>
 [[gnu::always_inline]] inline ContactOut eval_contact(const PairParams& p, const Vec3& n, double delta, const Vec3& vrel,
                                double dt, double t, ContactHist& h, LogHist* lh, EnergyAcc& acc) {
@@ -80,7 +81,7 @@ template <class F>
   if constexpr (F::log) {
     lh->ed_n += ns.wd;
     lh->ed_t += wdt;
-    lh->ed_s += wsl;
+    if constexpr (F::channels) lh->ed_s += wsl;
     lh->f_peak = std::max(lh->f_peak, fn);  // = (f_peak < fn ? fn : f_peak): no branch
     lh->d_peak = std::max(lh->d_peak, delta);
   }
@@ -106,7 +107,7 @@ template <class F>
   if constexpr (F::log) {
     lh->ed_n += wdn;
     lh->ed_t += wdt;
-    lh->ed_s += wsl;
+    if constexpr (F::channels) lh->ed_s += wsl;
   }
   h.touching = 0;
 }

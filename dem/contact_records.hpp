@@ -11,14 +11,17 @@
 
 namespace millsim::dem {
 
-// Compile-time effect set of a kernel instantiation.
-template <bool Tangential, bool Rolling, bool Log, bool Clip, class Law = ViscousHertz>
+// Compile-time effect set of a kernel instantiation. Channels (the effect friction_log): the
+// log also books each contact's sliding and rolling-resistance work (LogHist::ed_s, ed_r);
+// only with Log and Tangential.
+template <bool Tangential, bool Rolling, bool Log, bool Clip, class Law = ViscousHertz, bool Channels = false>
 struct Flags {
   using law = Law;  // the normal law (contact_laws.hpp)
   static constexpr bool tangential = Tangential;
   static constexpr bool rolling = Rolling;
   static constexpr bool log = Log;
   static constexpr bool clip = Clip;
+  static constexpr bool channels = Channels && Log && Tangential;
 };
 
 // Log type codes of a pair (beyond ContactType 0..2 of spectrum.hpp).
@@ -64,8 +67,8 @@ struct alignas(64) ContactHist {
 static_assert(sizeof(ContactHist) == 128, "ContactHist: two cache lines");
 
 // Impact-log state of a contact (only touched by Log kernels): its energy channels, each the
-// work of one part of the contact force over the contact (trapezoid, contact.hpp), J.
-// 64 bytes, one cache line.
+// work of one part of the contact force over the contact (trapezoid, contact.hpp), J; ed_s
+// and ed_r only with the effect friction_log (Flags::channels), else 0. 64 bytes, one line.
 struct alignas(64) LogHist {
   double ed_n = 0, ed_t = 0;  // normal law's loss and tangential damping work (Eq. 18, §4b)
   double e_coll = 0;          // Eqs. 16-17, J

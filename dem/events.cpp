@@ -27,6 +27,8 @@ void append_event_row(std::vector<double>& rows, const ContactEvent& e) {
 void Simulation::init_spectrum(Spectrum& spec, int windows) const {
   spec.feed_feed_charge = scene_.feed_feed_charge;
   spec.resize(windows, n_classes_);
+  // dissipated_friction only with the friction log (its channels are 0 without it).
+  spec.measures_recorded = scene_.effects.friction_log ? kNumMeasures : 2;
   for (int s = 0; s < ns_; ++s) {
     const int c = feed_class_[s];
     if (c < 0) continue;
@@ -107,7 +109,7 @@ void Simulation::bin_event(const ContactEvent& e) {
   auto charge = [&](int c, double share) {
     sp.add_impact(w, EnergyMeasure::Dissipated, c, type, share * ed);
     sp.add_impact(w, EnergyMeasure::Collision, c, type, share * e.e_coll);
-    sp.add_impact(w, EnergyMeasure::DissipatedFriction, c, type, share * edf);
+    if (sp.measures_recorded > 2) sp.add_impact(w, EnergyMeasure::DissipatedFriction, c, type, share * edf);
   };
   auto count = [&](int c) {
     const std::size_t k = sp.contact_index(w, c, type);

@@ -11,7 +11,7 @@ namespace millsim::dem {
 
 const std::vector<std::string>& effect_names() {
   static const std::vector<std::string> names = {"gravity", "tangential", "rolling", "lifters",
-                                                 "impact_log", "raw_events", "snapshots"};
+                                                 "impact_log", "raw_events", "snapshots", "friction_log"};
   return names;
 }
 
@@ -25,6 +25,7 @@ Effects effects_from_names(const std::vector<std::string>& names) {
     else if (n == "impact_log") e.impact_log = true;
     else if (n == "raw_events") e.raw_events = true;
     else if (n == "snapshots") e.snapshots = true;
+    else if (n == "friction_log") e.friction_log = true;
     else {
       std::ostringstream os;
       os << "unknown effect '" << n << "'; known effects:";
@@ -44,6 +45,7 @@ std::vector<std::string> effect_list(const Effects& e) {
   if (e.impact_log) v.push_back("impact_log");
   if (e.raw_events) v.push_back("raw_events");
   if (e.snapshots) v.push_back("snapshots");
+  if (e.friction_log) v.push_back("friction_log");
   return v;
 }
 
@@ -163,6 +165,10 @@ void validate(const Scene& s) {
   }
   if (s.effects.raw_events && !s.effects.impact_log)
     throw SceneError("effects", "effect 'raw_events' needs 'impact_log'");
+  if (s.effects.friction_log && !s.effects.tangential)
+    throw SceneError("effects", "effect 'friction_log' needs 'tangential' (the sliding work is the tangential force's)");
+  if (s.effects.friction_log && s.mill.enabled && !s.effects.impact_log)
+    throw SceneError("effects", "effect 'friction_log' needs 'impact_log' (it adds to the impact log)");
   if (s.feed_feed_charge != "whole" && s.feed_feed_charge != "compliance")
     throw SceneError("feed_feed_charge", "must be 'whole' or 'compliance'");
   if (!(s.dt >= 0)) throw SceneError("dt", "must be >= 0");

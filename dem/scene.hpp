@@ -73,6 +73,8 @@ struct Effects {
   bool lifters = false;      // the mill's lifter bars
   bool impact_log = false;   // per-contact logging of feed contacts -> Spectrum
   bool raw_events = false;   // keep every logged contact (needs impact_log)
+  bool friction_log = false; // the log books each contact's sliding and rolling work too (the
+                             // measure dissipated_friction; needs tangential and a log)
   bool snapshots = false;    // particle snapshots at procedure.snapshot_interval
 };
 // Known effect names (case-file "effects" list).

@@ -31,8 +31,8 @@ inline constexpr std::array<const char*, kNumContactTypes> kContactTypeNames = {
 //   collision            E_coll = 1/2 m_R v_n^2 at first touch (Eqs. 16-17)
 //   dissipated_friction  E_d plus the Coulomb sliding and rolling-resistance work of the
 //                        contact: every loss of the contact force over the contact
-// The order is the file layout's: files written before 2026-12-22 hold the first two only
-// (Spectrum::measures_recorded = 2).
+// The order is the file layout's. The third needs the DEM effect friction_log; files written
+// before 2026-12-22 hold the first two only (Spectrum::measures_recorded = 2).
 enum class EnergyMeasure : int { Dissipated = 0, Collision = 1, DissipatedFriction = 2 };
 inline constexpr int kNumMeasures = 3;
 inline constexpr std::array<const char*, kNumMeasures> kMeasureNames = {"dissipated", "collision",
@@ -88,8 +88,9 @@ struct Spectrum {
   // [window][class][type] — the Coulomb sliding and rolling-resistance work of those contacts
   // (J; zero in files written before 2026-12-22).
   std::vector<double> ed_sliding, ed_rolling;
-  // How many of the measures (in kMeasureNames' order) the run recorded: kNumMeasures, or 2
-  // for a file written before the friction channels (its dissipated_friction bins are empty).
+  // How many of the measures (in kMeasureNames' order) the run recorded: kNumMeasures with the
+  // effect friction_log, else 2 (and 2 in a file written before the friction channels): the
+  // dissipated_friction bins are then empty.
   int measures_recorded = kNumMeasures;
 
   void resize(int windows, int classes) {

@@ -1,5 +1,5 @@
 // Throughput of the DEM engine on a Kotake mill (science.md §5) from a spun-up state:
-//   dem_mill_bench CASE STEPS REPEATS [off=EFFECT ...] [zero=EFFECT ...] [balance=measured|work] [skin=M[,M...]] [threads=N[,N...]]
+//   dem_mill_bench CASE STEPS REPEATS [off=EFFECT ...] [on=friction_log] [zero=EFFECT ...] [balance=measured|work] [skin=M[,M...]] [threads=N[,N...]]
 //                  [integration=portable|avx2|avx512] [prefetch=auto|on|off] [law=NAME] [yield=PA]
 // CASE: 30-3 | 20-3 | 10-3 | 5-3 | 30-6 | 3-1.5 | 3-1.5q (3-1.5 in a quarter of the drum's length). One simulation is prepared (insert, settle
 // PREP_SETTLE s, rotate PREP_SPIN s; defaults 0.3 and 0.5) and its state exported; every
@@ -150,6 +150,7 @@ int main(int argc, char** argv) {
     if (off == "off=tangential") s.effects.tangential = false;
     else if (off == "off=rolling") s.effects.rolling = false;
     else if (off == "off=impact_log") s.effects.impact_log = false;
+    else if (off == "on=friction_log") s.effects.friction_log = true;  // the log's sliding and rolling channels
     else if (off == "zero=rolling") { for (auto& in : s.interactions) in.rolling_friction = 0; }
     else if (off == "zero=tangential") { for (auto& in : s.interactions) in.sliding_friction = 0; }
     else if (off == "balance=measured") s.balance = Balance::Measured;

@@ -550,7 +550,8 @@ void Simulation::end_unmatched(bool logging) {
     with_law(scene_.normal_law, [&](auto law) {
       using L = decltype(law);
       if (scene_.effects.tangential) {
-        if (logging) end_contact<Flags<true, false, true, false, L>>(n, vrel, dt_, h, &l, acc);
+        if (logging && scene_.effects.friction_log) end_contact<Flags<true, false, true, false, L, true>>(n, vrel, dt_, h, &l, acc);
+        else if (logging) end_contact<Flags<true, false, true, false, L>>(n, vrel, dt_, h, &l, acc);
         else end_contact<Flags<true, false, false, false, L>>(n, vrel, dt_, h, nullptr, acc);
       } else {
         if (logging) end_contact<Flags<false, false, true, false, L>>(n, vrel, dt_, h, &l, acc);

@@ -210,7 +210,7 @@ template <class F>
     }
     lh->ed_n += S.wdn[u];
     lh->ed_t += F::tangential ? S.wdt[u] : 0.0;
-    lh->ed_s += F::tangential ? S.wsl[u] : 0.0;
+    if constexpr (F::channels) lh->ed_s += S.wsl[u];
     // Peaks without a branch (it was mispredicted); std::max(a, b) = a < b ? b : a keeps the
     // old value on a NaN, as the comparison did.
     lh->f_peak = std::max(lh->f_peak, S.fn[u]);

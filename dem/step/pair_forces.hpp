@@ -114,6 +114,7 @@ void Simulation::pair_forces(int tid, double t) {
     int cur = -1;
     Vec3 fi{}, ti{};
     double rolli = 0;
+    double wri = 0;  // Log and rolling kernels: R_i |w_i| of the row's particle (log_rolling)
   } row;
   auto flush_row = [&](RowAcc& r) {
     if (r.cur < 0) return;
@@ -200,6 +201,7 @@ void Simulation::pair_forces(int tid, double t) {
         flush_row(ra);
         ra.cur = i;
         ba.at(i);
+        if constexpr (F::channels && F::rolling) ra.wri = lrad[i] * std::sqrt(dot(lw[i], lw[i]));
       }
       const double ri = lrad[i], rj = lrad[j];
       const double sr = ri + rj;
@@ -245,7 +247,8 @@ void Simulation::pair_forces(int tid, double t) {
         const double mr = pm[m]->mu_r * std::fabs(S.fn[m]);
         ra.rolli += mr * ri;
         rj_roll = mr * rj;
-        if constexpr (F::log) log_rolling(ll[q], mr, lw[i], ri, lw[j], rj, dt);
+        // log_rolling (contact_records.hpp), with the row's R_i |w_i| computed once a row
+        if constexpr (F::channels) ll[q].ed_r += mr * (ra.wri + rj * std::sqrt(dot(lw[j], lw[j]))) * dt;
       }
       if (!direct && shared[j]) [[unlikely]] {
         log_to(j, -force, -tj, rj_roll);  // (a - b is a + (-b): the same bits in the replay)

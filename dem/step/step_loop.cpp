@@ -1,6 +1,6 @@
 // The step path, one translation unit. step(n) cuts n into regions of at most 1000 steps;
 // step_region picks the kernel of a region (the normal law and the effects: tangential,
-// rolling, logging, clipped attraction: 48 instantiations) and runs run_steps<F>: one parallel
+// rolling, logging, clipped attraction, the friction log: 80 instantiations) and runs run_steps<F>: one parallel
 // region, two barriers a step — part A; the rebuild of the list when a particle has moved half
 // the skin; the pair loop; part D (the other threads' force buffers, the walls, the
 // integration kernels).
@@ -270,7 +270,7 @@ void Simulation::run_steps(std::int64_t n) {
 // step() call.
 namespace {
 template <std::size_t I, class Law>
-using FlagsOf = Flags<(I & 1) != 0, (I & 2) != 0, (I & 4) != 0, (I & 8) != 0, Law>;
+using FlagsOf = Flags<(I & 1) != 0, (I & 2) != 0, (I & 4) != 0, (I & 8) != 0, Law, (I & 16) != 0>;
 }
 
 void Simulation::step(std::int64_t n) {
@@ -291,7 +291,8 @@ void Simulation::step_region(std::int64_t n) {
   const auto& e = scene_.effects;
   const bool log = logs_contacts();
   const int idx = (e.tangential ? 1 : 0) | (e.rolling ? 2 : 0) | (log ? 4 : 0) |
-                  (scene_.attraction == Attraction::Clip ? 8 : 0);
+                  (scene_.attraction == Attraction::Clip ? 8 : 0) |
+                  (e.friction_log && e.tangential && log ? 16 : 0);
   with_law(scene_.normal_law, [&](auto law) {
     using L = decltype(law);
     switch (idx) {
@@ -299,6 +300,7 @@ void Simulation::step_region(std::int64_t n) {
       MILLSIM_K(0) MILLSIM_K(1) MILLSIM_K(2) MILLSIM_K(3) MILLSIM_K(4) MILLSIM_K(5) MILLSIM_K(6)
       MILLSIM_K(7) MILLSIM_K(8) MILLSIM_K(9) MILLSIM_K(10) MILLSIM_K(11) MILLSIM_K(12)
       MILLSIM_K(13) MILLSIM_K(14) MILLSIM_K(15)
+      MILLSIM_K(21) MILLSIM_K(23) MILLSIM_K(29) MILLSIM_K(31)  // friction_log: with log and tangential
 #undef MILLSIM_K
       default: break;
     }

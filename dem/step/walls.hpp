@@ -149,7 +149,7 @@ void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double
     if constexpr (F::tangential) tq -= r * cross(n, o.ft);
     if constexpr (F::rolling) {
       roll += p.mu_r * std::fabs(o.fn) * r;
-      if constexpr (F::log) log_rolling(wl[slot], p.mu_r * std::fabs(o.fn), w, r, Vec3{}, 0.0, dt_);
+      if constexpr (F::channels) log_rolling(wl[slot], p.mu_r * std::fabs(o.fn), w, r, Vec3{}, 0.0, dt_);
     }
   };
   int base = 0;
@@ -288,7 +288,7 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
       if constexpr (F::tangential) tq -= r * Vec3{S.cx[u], S.cy[u], S.cz[u]};  // r (n x ft)
       if constexpr (F::rolling) {
         roll += c.p->mu_r * std::fabs(S.fn[u]) * r;
-        if constexpr (F::log) log_rolling(*lh, c.p->mu_r * std::fabs(S.fn[u]), omg_[c.i], r, Vec3{}, 0.0, dt);
+        if constexpr (F::channels) log_rolling(*lh, c.p->mu_r * std::fabs(S.fn[u]), omg_[c.i], r, Vec3{}, 0.0, dt);
       }
     }
     flush();

@@ -27,7 +27,10 @@ struct OnPlane {
   Vec3 v, w;
 };
 
-OnPlane sphere_on_plane(Scene s, double R, double rho, const Vec3& v0, const Vec3& w0, double t_end) {
+// (friction_log on unless the scene says off: `channels`.)
+OnPlane sphere_on_plane(Scene s, double R, double rho, const Vec3& v0, const Vec3& w0, double t_end,
+                        bool channels = true) {
+  s.effects.friction_log = channels;
   s.effects.gravity = true;
   s.effects.tangential = true;
   s.effects.impact_log = true;
@@ -83,6 +86,20 @@ TEST(Channels, SlidingWorkOfSlipToRoll) {
               ed + o.event.ed_s + o.event.ed_r, 1e-12 * closed);
 }
 
+// Without the effect friction_log the kernels book no sliding or rolling work (they are the
+// kernels of before the channels) and the spectrum marks dissipated_friction unrecorded.
+TEST(Channels, OffWithoutTheEffect) {
+  const double R = 0.005, v0 = 0.5, mu = 0.3, rho = 2500;
+  Scene s = one_material_scene(1e8, 0.3, rho, R, 0.5, mu, 0.02);
+  s.effects.rolling = true;
+  const OnPlane o = sphere_on_plane(s, R, rho, {v0, 0, 0}, {}, 0.05, false);
+  EXPECT_GT(o.ledger.d_sliding, 0.0);
+  EXPECT_EQ(o.event.ed_s, 0.0);
+  EXPECT_EQ(o.event.ed_r, 0.0);
+  EXPECT_EQ(o.spec.measures_recorded, 2);
+  EXPECT_FALSE(o.spec.has(EnergyMeasure::DissipatedFriction));
+}
+
 // A sphere spinning about the contact normal on a plane (Eq. 15, type A): the contact point
 // does not slide (w x r = 0), so all the spin energy lost, 1/2 I (w0^2 - w^2), is rolling-
 // resistance work. The contact's channel takes the half-step spin, the ledger the full-step
@@ -111,6 +128,7 @@ TEST(Channels, EventSumsAreTheLedgerInADrum) {
     Scene s = test::quick_drum_scene();
     s.normal_law = law_index(law);
     s.log_all_contacts = true;
+    s.effects.friction_log = true;
     s.dt = 0.2 * min_rayleigh_time(s);
     Simulation sim(s, 2);
     // Beads and balls on a lattice with gaps (no contact at t = 0), at rest; the drum turns.

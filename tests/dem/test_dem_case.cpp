@@ -125,6 +125,10 @@ TEST(DemCase, BadScenesNameTheKey) {
   EXPECT_TRUE(has(e, "key 'dem.contact.yield_pressure'") && has(e, "only the thornton_ning")) << e;
   e = error_of(drum, {"dem.contact.characteristic_velocity=2"});
   EXPECT_TRUE(has(e, "key 'dem.contact.characteristic_velocity'")) << e;
+  e = error_of(drum, {"dem.effects=[\"gravity\", \"impact_log\", \"friction_log\"]"});
+  EXPECT_TRUE(has(e, "key 'dem.effects'") && has(e, "'friction_log' needs 'tangential'")) << e;
+  e = error_of(drum, {"dem.effects=[\"gravity\", \"tangential\", \"friction_log\"]"});
+  EXPECT_TRUE(has(e, "key 'dem.effects'") && has(e, "'friction_log' needs 'impact_log'")) << e;
   e = error_of(drum, {"dem.contact.normall=\"viscous\""});
   EXPECT_TRUE(has(e, "dem.contact.normall") && has(e, "did you mean 'dem.contact.normal'")) << e;
 }
@@ -151,5 +155,27 @@ TEST(DemCase, CommandRefusesAndLeavesNoOutput) {
     EXPECT_NE(out.find("key '" + key + "'"), std::string::npos) << out;
     EXPECT_TRUE(fs::is_empty(dir)) << args;
   }
+  fs::remove_all(dir);
+}
+
+// millsim k with coupling.energy = "dissipated_friction" on a scene without the effect
+// friction_log: refused before the DEM runs, naming the file and the key; no output.
+TEST(DemCase, FrictionMeasureNeedsTheFrictionLog) {
+  const fs::path dir = fs::temp_directory_path() / ("millsim_k_bad_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string cmd = "cd '" + dir.string() + "' && CI=true '" MILLSIM_EXE "' k '" + kSrc +
+                          "/cases/kotake/30-3.toml' --out run.h5 --set 'coupling.energy=\"dissipated_friction\"' 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string out;
+  char buf[512];
+  while (fgets(buf, sizeof buf, p)) out += buf;
+  const int st = pclose(p);
+  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 1) << out;
+  EXPECT_NE(out.find("30-3.toml"), std::string::npos) << out;
+  EXPECT_NE(out.find("key 'coupling.energy'"), std::string::npos) << out;
+  EXPECT_NE(out.find("friction_log"), std::string::npos) << out;
+  EXPECT_TRUE(fs::is_empty(dir));
   fs::remove_all(dir);
 }
