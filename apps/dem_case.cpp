@@ -129,6 +129,7 @@ dem::Scene read_dem_scene(const io::Case& c) {
     m.speed = c.get_double("dem.mill.speed_rpm", Range::closed(-1e5, 1e5)) * 2.0 * std::numbers::pi / 60.0;
     m.ramp_time = c.get_double("dem.mill.ramp_time", 0.2, Range::nonneg());
     m.material = material_of(c, s, "dem.mill.material");
+    m.shell_curvature = c.get_bool("dem.mill.shell_curvature", false);
     if (c.has("dem.mill.lifters")) {
       m.lifters.count = static_cast<int>(c.get_int("dem.mill.lifters.count", 0, 64));
       m.lifters.height = c.get_double("dem.mill.lifters.height", Range::positive());

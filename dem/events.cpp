@@ -162,7 +162,7 @@ void Simulation::flush_open_contacts() {
   for_each_wall_slot(wmask_.data(), wmask_.size(), ns, [&](std::size_t k) {
     const std::size_t i = k / ns;
     const int q = static_cast<int>(k % ns);
-    const int wt = q < mill_slots_ ? 0 : (scene_.mill.enabled ? 1 + q - mill_slots_ : q);
+    const int wt = q < mill_slots_ ? (q == kSlotShell ? shell_wt_ : 0) : (scene_.mill.enabled ? 1 + q - mill_slots_ : q);
     const PairParams& p = wp_[spc_[i] * n_wall_types_ + wt];
     if (p.log_type < 0) return;
     const LogHist& l = wlog_[k];

@@ -58,6 +58,9 @@ struct Mill {
   double ramp_time = 0.5;     // s, linear start-up ramp of the speed
   int material = 0;
   Lifters lifters;
+  // The shell's contact as a concave sphere-in-cylinder (1/R* = 1/R - 1/R_shell, in the plane
+  // of the cross-section), not a flat wall (the meshes of EDEM and LIGGGHTS: flat facets).
+  bool shell_curvature = false;
 };
 
 // Static or translating infinite plane (impact scenes). normal points into the domain.

@@ -107,13 +107,23 @@ Simulation::Simulation(const Scene& scene, int threads) : scene_(scene) {
   std::vector<int> wall_mat;
   if (scene_.mill.enabled) wall_mat.push_back(scene_.mill.material);
   for (const auto& pl : scene_.planes) wall_mat.push_back(pl.material);
+  // The curved shell (Mill::shell_curvature): a wall type of its own, last (the planes keep theirs).
+  const bool curved = scene_.mill.enabled && scene_.mill.shell_curvature;
+  if (curved) wall_mat.push_back(scene_.mill.material);
   n_wall_types_ = static_cast<int>(wall_mat.size());
+  shell_wt_ = curved ? n_wall_types_ - 1 : 0;
   wp_.resize(static_cast<std::size_t>(ns_) * std::max(1, n_wall_types_));
   for (int s = 0; s < ns_; ++s)
     for (int w = 0; w < n_wall_types_; ++w) {
       const auto& sp = scene_.species[s];
+      // A sphere of radius r inside the shell of radius R_s touches a concave surface: the
+      // contact's R* = r R_s / (R_s - r) (Hertz, 1/R* = 1/r - 1/R_s; the shell is curved in the
+      // cross-section only, and the contact is taken as that of two spheres: the axial
+      // curvature, 0, is left out, a < 1 % difference in kn for r / R_s < 0.2).
+      const double Rs = scene_.mill.radius;
+      const double r_eff = curved && w == shell_wt_ ? sp.radius * Rs / (Rs - sp.radius) : sp.radius;
       PairParams p = make_params(scene_.materials[sp.material], scene_.materials[wall_mat[w]],
-                                 sp.radius, 0.0, spmass_[s], 0.0, true,
+                                 r_eff, 0.0, spmass_[s], 0.0, true,
                                  scene_.interaction(sp.material, wall_mat[w]), scene_);
       if (logging) {
         if (sp.role == Role::Feed) p.log_type = static_cast<int>(ContactType::FeedVessel);

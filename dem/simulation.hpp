@@ -290,7 +290,8 @@ class Simulation {
   std::int64_t steps_ = 0, rebuilds_ = 0;
   int nthreads_ = 1;
   int ns_ = 0;              // species
-  int n_wall_types_ = 0;    // mill (1) + planes
+  int n_wall_types_ = 0;    // mill (1) + planes (+ the curved shell, last)
+  int shell_wt_ = 0;        // wall type of the mill's shell: 0, or the curved shell's (Mill::shell_curvature)
   int mill_slots_ = 0;      // wall slots of the mill (shell and caps, and lifters): slots [0, mill_slots_), wall type 0
   int nslots_ = 0;          // wall slots per particle: the mill's, then one per plane (wall type 1 + plane)
   std::vector<PairParams> pp_;   // [sa * ns + sb]

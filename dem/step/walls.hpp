@@ -158,7 +158,7 @@ void Simulation::wall_forces(std::size_t i, int tid, double t, double om, double
     const double R = m.radius, hl = 0.5 * m.length;
     mill_shell_caps(x, r, mask, R, hl, om, excursion,
                     [&](int slot, const Vec3& n, double delta, const Vec3& rc, const Vec3& vw) {
-                      contact(slot, 0, n, delta, rc, vw, true);
+                      contact(slot, slot == kSlotShell ? shell_wt_ : 0, n, delta, rc, vw, true);
                     });
     base = 3;
     if (scene_.effects.lifters) {
@@ -223,6 +223,7 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
   const auto& mill = scene_.mill;
   const double R = mill.radius, hl = 0.5 * mill.length;
   const double dt = dt_;
+  const int shell_wt = shell_wt_;
   struct Item {
     int i, slot, m;  // particle, wall slot, index in the Soa (-1: the contact ends)
     bool first;
@@ -316,13 +317,14 @@ void Simulation::wall_forces_mill(const int* cand, int nc, int tid, double t, do
     const Vec3 x = pos_[i], v = vel_[i], w = omg_[i];
     const double r = rad_[i];
     const std::uint32_t mask = wmask_[i];
-    const PairParams* p = &wp_[static_cast<std::size_t>(spc_[i]) * n_wall_types_];  // wall type 0: the mill
+    const PairParams* pm = &wp_[static_cast<std::size_t>(spc_[i]) * n_wall_types_];  // wall type 0: the mill
     const ContactHist* wh = &whist_[static_cast<std::size_t>(i) * nslots_];
     // One wall contact (wall_forces' contact()): an item, gathered into the Soa if touching.
     auto contact = [&](int slot, const Vec3& n, double delta, const Vec3& rc,
                        const Vec3& vw) __attribute__((always_inline)) {
       const ContactHist& h = wh[slot];
       const Vec3 vrel = v - r * cross(w, n) - vw;
+      const PairParams* const p = slot == kSlotShell ? pm + shell_wt : pm;  // the shell's type (curved or 0)
       if (delta <= 0) {
         if ((mask >> slot) & 1u) it[ni++] = Item{i, slot, -1, false, n, vrel, rc, vw, p};
         return;

@@ -163,3 +163,42 @@ TEST(QuickDrum, LiftersContainmentAndLedger) {
   EXPECT_GT(r.ledger.w_wall, 0.0);
   EXPECT_LT(r.ledger.relative_residual(), 0.01);
 }
+
+// The shell's curvature (Mill::shell_curvature): a ball resting at the bottom of a drum that
+// does not turn sinks into the shell by Hertz's static overlap, kn delta^(3/2) = m g with
+// kn = 4/3 E* sqrt(R*): R* = r R_s / (R_s - r) for the concave shell, R* = r for the flat
+// wall. A 20 mm ball in a 50 mm drum: R* = 33.3 mm against 20 mm, overlaps 0.84 : 1. Within 1 %.
+TEST(Shell, CurvatureSetsTheRestingOverlap) {
+  for (bool curved : {false, true}) {
+    SCOPED_TRACE(curved ? "curved" : "flat");
+    const double r = 0.02, Rs = 0.05, rho = 4000, G = 1e7, nu = 0.3;
+    Scene s;
+    s.materials.push_back({"alumina", G, nu, rho});
+    s.set_interaction(0, 0, {0.3, 0.5, 0.0});
+    Species sp;
+    sp.name = "ball";
+    sp.material = 0;
+    sp.role = Role::Media;
+    sp.radius = r;
+    s.species.push_back(sp);
+    s.mill.enabled = true;
+    s.mill.radius = Rs;
+    s.mill.length = 0.1;
+    s.mill.speed = 0;
+    s.mill.material = 0;
+    s.mill.shell_curvature = curved;
+    s.gravity = {0, -9.81, 0};
+    s.effects.gravity = s.effects.tangential = true;
+    s.dt = 0.05 * min_rayleigh_time(s);
+    Simulation sim(s, 1);
+    const int id = sim.add_particle(0, {0, -(Rs - r) + 1e-4, 0}, {});
+    sim.step(static_cast<std::int64_t>(0.5 / sim.dt()));
+    const Vec3 x = sim.positions()[sim.index_of(id)];
+    const double delta = std::hypot(x.x, x.y) + r - Rs;
+    const double estar = estar_pair(s.materials[0], s.materials[0]);
+    const double rstar = curved ? r * Rs / (Rs - r) : r;
+    const double m = sphere_mass(r, rho);
+    const double closed = std::pow(m * 9.81 / (4.0 / 3.0 * estar * std::sqrt(rstar)), 2.0 / 3.0);
+    EXPECT_NEAR(delta, closed, 0.01 * closed);
+  }
+}
