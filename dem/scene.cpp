@@ -183,6 +183,25 @@ void validate(const Scene& s) {
        << " s of the smallest particle); use dt <= " << s.dt_limit_fraction * tr;
     throw SceneError(s.dt > 0 ? "dt" : "dt_rayleigh_fraction", os.str());
   }
+  // The hysteretic law unloads over e^2 of the peak overlap (law_hysteretic.hpp): its unloading
+  // branch is 1/e^2 stiffer than Hertz's loading and lasts about e of the contact time, so its
+  // time step limit falls with e: dt <= min(dt_limit_fraction, 0.45 e) T_R. Measured (a 3 mm
+  // bead on a wall at 1 m/s, `millsim impact cases/impact/bead_on_wall.toml`): e = 0.05
+  // rebounds at 0.086 m/s with dt = 0.1 T_R, 0.046 with 0.05 T_R, 0.050 with 0.01 T_R; e = 0.25
+  // within 1 % at 0.1 T_R (tests/dem/test_laws.cpp checks e at this limit).
+  if (s.normal_law == law_index("hysteretic")) {
+    double emin = 1.0;
+    for (const auto& in : s.interactions) emin = std::min(emin, in.restitution);
+    const double lim = std::min(s.dt_limit_fraction, kHysteresisDtPerE * emin);
+    if (dt > lim * tr * (1 + 1e-12)) {
+      std::ostringstream os;
+      os << "time step " << dt << " s is above the hysteretic law's limit " << lim << " x Rayleigh time = "
+         << lim * tr << " s (" << kHysteresisDtPerE << " e T_R, e = " << emin
+         << ": its unloading branch is 1/e^2 stiffer than the loading); use dt <= " << lim * tr
+         << " or a larger restitution";
+      throw SceneError(s.dt > 0 ? "dt" : "dt_rayleigh_fraction", os.str());
+    }
+  }
   const auto& p = s.procedure;
   if (!(p.sample_time >= 0)) throw SceneError("procedure.sample_time", "must be >= 0");
   if (p.windows < 1) throw SceneError("procedure.windows", "must be >= 1");

@@ -12,6 +12,10 @@
 
 namespace millsim::dem {
 
+// The hysteretic law's time step limit per unit restitution: dt <= min(dt_limit_fraction,
+// kHysteresisDtPerE e) T_R (validate(); scene.cpp gives the measurements).
+inline constexpr double kHysteresisDtPerE = 0.45;
+
 struct SceneError : std::runtime_error {
   SceneError(std::string k, const std::string& msg) : std::runtime_error(msg), key(std::move(k)) {}
   std::string key;  // e.g. "species[1].count" (relative to [dem]); empty if none applies

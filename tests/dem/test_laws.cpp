@@ -93,6 +93,27 @@ TEST(Laws, HysteresisHeadOnReboundDissipationPeak) {
 //  - the whole cycle dissipates the loop area (1 - e^2) 2/5 kn d1^(5/2);
 //  - the reload below delta_max is elastic: it dissipates nothing and returns to F_max;
 //  - the work of the force equals the dissipation plus the stored energy at every step.
+// The hysteretic law at its time step limit (dt = kHysteresisDtPerE e T_R, scene.cpp): a bead on
+// a wall rebounds with e to 5 % at e = 0.05, 0.25, 0.5; and a time step above it is refused.
+TEST(Laws, HysteresisAtItsTimeStepLimit) {
+  for (double e : {0.05, 0.25, 0.5}) {
+    Scene s = one_material_scene(kG, 0.3, kRho, kR, e);
+    s.normal_law = law_index("hysteretic");
+    s.effects.gravity = false;
+    s.planes.push_back({{0, 0, 0}, {0, 0, 1}, {}, 0});
+    const double tr = min_rayleigh_time(s);
+    s.dt = kHysteresisDtPerE * e * tr;
+    Simulation sim(s, 1);
+    const double v = 1.0;
+    const int id = sim.add_particle(0, {0, 0, kR + 3 * v * s.dt}, {0, 0, -v});
+    sim.step(static_cast<std::int64_t>(0.01 / s.dt));
+    const double vout = sim.velocities()[sim.index_of(id)].z;
+    EXPECT_NEAR(vout, e * v, 0.05 * e * v) << "e " << e;
+    s.dt *= 1.1;
+    EXPECT_THROW(validate(s), SceneError) << "e " << e;
+  }
+}
+
 TEST(Laws, HysteresisQuasiStaticCycle) {
   using F = Flags<false, false, false, false, HysteresisHertz>;
   const double e = 0.6, kn = 1.0e6, d1 = 1e-4, d2 = 0.8e-4;  // d_p = 0.64 d1 < d2
