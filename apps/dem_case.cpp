@@ -100,8 +100,9 @@ dem::Scene read_dem_scene(const io::Case& c) {
     std::vector<std::string> laws(dem::Laws::names.begin(), dem::Laws::names.end());
     s.normal_law = dem::law_index(c.get_choice("dem.contact.normal", "viscous", laws));
     s.char_velocity = c.get_double("dem.contact.characteristic_velocity", 1.0, Range::open_closed(0, 1000));
-    if (c.has("dem.contact.characteristic_velocity") && s.normal_law != dem::law_index("linear"))
-      c.fail("dem.contact.characteristic_velocity", "only the linear law has a characteristic velocity");
+    if (c.has("dem.contact.characteristic_velocity") && s.normal_law != dem::law_index("linear") &&
+        s.normal_law != dem::law_index("walton_braun"))
+      c.fail("dem.contact.characteristic_velocity", "only the linear and walton_braun laws have a characteristic velocity");
     const bool tn = s.normal_law == dem::law_index("thornton_ning");
     if (tn && !c.has("dem.contact.yield_pressure"))
       c.fail("dem.contact.yield_pressure", "the thornton_ning law needs the contact pressure of the yield (Pa, > 0)");

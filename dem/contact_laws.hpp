@@ -10,6 +10,7 @@
 #include "dem/law_linear.hpp"
 #include "dem/law_thornton_ning.hpp"
 #include "dem/law_viscous.hpp"
+#include "dem/law_walton_braun.hpp"
 
 namespace millsim::dem {
 
@@ -19,7 +20,7 @@ struct LawList {
   static constexpr std::array<const char*, sizeof...(L)> names{L::name...};
 };
 
-using Laws = LawList<ViscousHertz, HysteresisHertz, LinearDashpot, ThorntonNing>;
+using Laws = LawList<ViscousHertz, HysteresisHertz, LinearDashpot, ThorntonNing, WaltonBraun>;
 
 // Calls f(L{}) with the law at `index` of the list (one comparison per law: called once per
 // step region or per pair type, never per contact). Returns false for an index out of range.

@@ -127,7 +127,8 @@ void validate(const Scene& s) {
   if (s.normal_law < 0 || s.normal_law >= Laws::size) throw SceneError("contact.normal", "unknown normal law");
   if (s.normal_law == law_index("thornton_ning") && !(s.yield_pressure > 0 && std::isfinite(s.yield_pressure)))
     throw SceneError("contact.yield_pressure", "the thornton_ning law needs a yield pressure > 0 (Pa)");
-  if (s.normal_law == law_index("linear") && !(s.char_velocity > 0 && std::isfinite(s.char_velocity)))
+  if ((s.normal_law == law_index("linear") || s.normal_law == law_index("walton_braun")) &&
+      !(s.char_velocity > 0 && std::isfinite(s.char_velocity)))
     throw SceneError("contact.characteristic_velocity", "must be > 0 (m/s)");
   if (s.species.empty()) throw SceneError("species", "no species defined");
   for (std::size_t i = 0; i < s.species.size(); ++i) {
@@ -189,7 +190,7 @@ void validate(const Scene& s) {
   // bead on a wall at 1 m/s, `millsim impact cases/impact/bead_on_wall.toml`): e = 0.05
   // rebounds at 0.086 m/s with dt = 0.1 T_R, 0.046 with 0.05 T_R, 0.050 with 0.01 T_R; e = 0.25
   // within 1 % at 0.1 T_R (tests/dem/test_laws.cpp checks e at this limit).
-  if (s.normal_law == law_index("hysteretic")) {
+  if (s.normal_law == law_index("hysteretic") || s.normal_law == law_index("walton_braun")) {
     double emin = 1.0;
     for (const auto& in : s.interactions) emin = std::min(emin, in.restitution);
     const double lim = std::min(s.dt_limit_fraction, kHysteresisDtPerE * emin);

@@ -163,6 +163,7 @@ MILLSIM_LAW_STEPS(ViscousHertz)
 MILLSIM_LAW_STEPS(HysteresisHertz)
 MILLSIM_LAW_STEPS(LinearDashpot)
 MILLSIM_LAW_STEPS(ThorntonNing)
+MILLSIM_LAW_STEPS(WaltonBraun)
 #undef MILLSIM_LAW_STEPS
 // The batch's step for kernel F (pair or wall).
 template <class F, bool Geometry>

@@ -1,6 +1,6 @@
 // The step path, one translation unit. step(n) cuts n into regions of at most 1000 steps;
 // step_region picks the kernel of a region (the normal law and the effects: tangential,
-// rolling, logging, clipped attraction, the friction log: 80 instantiations) and runs run_steps<F>: one parallel
+// rolling, logging, clipped attraction, the friction log: 20 per law) and runs run_steps<F>: one parallel
 // region, two barriers a step — part A; the rebuild of the list when a particle has moved half
 // the skin; the pair loop; part D (the other threads' force buffers, the walls, the
 // integration kernels).

@@ -64,10 +64,11 @@ Impact head_on(const char* law, double e, double v, bool wall, double vchar = 1.
 }  // namespace
 
 TEST(Laws, ListNamesAndIndices) {
-  EXPECT_EQ(Laws::size, 4);
+  EXPECT_EQ(Laws::size, 5);
   EXPECT_EQ(law_index("viscous"), 0);
   EXPECT_EQ(law_index("hysteretic"), 1);
   EXPECT_EQ(law_index("linear"), 2);
+  EXPECT_EQ(law_index("walton_braun"), 4);
   EXPECT_EQ(law_index("thornton_ning"), 3);
   EXPECT_EQ(law_index("Hysteretic"), -1);
 }
@@ -188,6 +189,30 @@ TEST(Laws, LinearSpringDashpotClosedForms) {
     EXPECT_NEAR(h.d_peak, hc.d_max, 0.005 * hc.d_max) << "v " << vc;
     EXPECT_NEAR(h.e_meas, 1.0, 0.002);
   }
+}
+
+// Walton & Braun's linear hysteretic law through the engine (law_walton_braun.hpp): loading
+// k1 (the linear law's stiffness), unloading k2 = k1 / e^2, so a free head-on impact rebounds
+// with e at every speed, dissipates (1 - e^2) 1/2 m* v^2, reaches delta_max = v sqrt(m*/k1)
+// and pushes for (1 + e) pi / (2 omega_1), omega_1 = sqrt(k1 / m*). Within 0.5 %.
+TEST(Laws, WaltonBraunClosedForms) {
+  for (bool wall : {false, true})
+    for (double e : {0.1, 0.5, 0.75, 0.95})
+      for (double v : {0.1, 1.0, 5.0}) {
+        SCOPED_TRACE(testing::Message() << "wall " << wall << " e " << e << " v " << v);
+        const Impact h = head_on("walton_braun", e, v, wall, 1.0);
+        EXPECT_NEAR(h.e_meas, e, 0.005 * e);
+        const double ed = (1 - e * e) * 0.5 * h.mstar * v * v;
+        EXPECT_NEAR(h.ed, ed, 0.005 * ed);
+        const double sr = std::sqrt(h.rstar);
+        const double k1 = 16.0 / 15.0 * sr * h.estar * std::pow(15.0 * h.mstar / (16.0 * sr * h.estar), 0.2);
+        const double w1 = std::sqrt(k1 / h.mstar);
+        EXPECT_NEAR(h.d_peak, v / w1, 0.005 * v / w1);
+        // The force lasts (1 + e) pi / (2 omega_1); the bodies then leave the plastic overlap
+        // delta_0 = (1 - e^2) delta_max at e v, so the contact (overlap > 0) lasts that longer.
+        const double tc = (1 + e) * std::numbers::pi / (2 * w1) + (1 - e * e) / (e * w1);
+        EXPECT_NEAR(h.duration, tc, 0.005 * tc);
+      }
 }
 
 // The energy ledger closes with the hysteretic law in a rotating drum (wall work =
