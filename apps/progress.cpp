@@ -101,8 +101,12 @@ std::string progress_status(const dem::RunProgress& p) {
     return name + " done: " + std::to_string(p.particles) + " particles in " + format_duration(p.wall);
   }
   const std::string total = fmt("%g", p.t_total);
+  // A phase with a cap that ran past it (the spin-up finishes the steady window it is in).
+  const std::string cap = !p.up_to ? ""
+                          : p.t_done > p.t_total * (1 + 1e-9) ? " (past its cap of " + total + " s: the window in progress was finished)"
+                                                              : " (up to " + total + " s)";
   if (p.phase_done)
-    return name + " done: " + sim_time(p.t_done, p.t_total) + " s" + (p.up_to ? " (up to " + total + " s)" : "") +
+    return name + " done: " + sim_time(p.t_done, p.t_total) + " s" + cap +
            ", " + si(static_cast<double>(p.steps), "") + " steps in " + format_duration(p.wall) + ", " + rate(p);
   return name + " " + sim_time(p.t_done, p.t_total) + (p.up_to ? " of up to " : " of ") + total + " s | " + rate(p) +
          " | left " + format_duration(time_left(p));

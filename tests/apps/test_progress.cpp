@@ -79,6 +79,14 @@ TEST(Progress, TimeLeftOfTheSamplePhase) {
   s.up_to = true;
   EXPECT_LT(millsim::app::time_left(s), 0);
   EXPECT_EQ(millsim::app::progress_status(s), "spin-up 0.210 of up to 0.5 s | 500 k particle-steps/s | left " + kDash);
+  // A spin-up that ran past its cap to finish its steady window says so.
+  RunProgress c = sample(0.5, 10, 0.2);
+  c.phase = RunPhase::Spinup;
+  c.up_to = true;
+  c.phase_done = true;
+  EXPECT_EQ(millsim::app::progress_status(c).rfind(
+                "spin-up done: 0.500 s (past its cap of 0.2 s: the window in progress was finished), ", 0), 0u)
+      << millsim::app::progress_status(c);
   RunProgress d = sample(10, 200);
   d.phase_done = true;
   EXPECT_EQ(millsim::app::time_left(d), 0);
