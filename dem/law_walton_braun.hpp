@@ -16,6 +16,7 @@
 #include <cmath>
 
 #include "dem/contact_law.hpp"
+#include "dem/law_hysteretic.hpp"
 #include "dem/law_linear.hpp"
 
 namespace millsim::dem {
@@ -49,9 +50,9 @@ struct WaltonBraun {
     return o;
   }
 
-  // The last half interval: F -> 0 and U -> 0 (the overlap is gone).
+  // The last half interval: the hysteretic law's (F -> 0, U -> 0).
   [[gnu::always_inline]] static inline double end(double fw_prev, double un_prev, double vn, double dt) {
-    return -0.5 * fw_prev * vn * dt + un_prev;
+    return HysteresisHertz::end(fw_prev, un_prev, vn, dt);
   }
 };
 

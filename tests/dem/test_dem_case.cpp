@@ -39,6 +39,23 @@ std::string error_of(const std::string& path, const std::vector<std::string>& se
   }
   return "";
 }
+
+// Runs `millsim ARGS` in dir (CI=true: no progress line); its exit status and what it printed.
+struct Ran {
+  int status = -1;
+  std::string out;
+};
+Ran run_millsim(const fs::path& dir, const std::string& args) {
+  const std::string cmd = "cd '" + dir.string() + "' && CI=true '" MILLSIM_EXE "' " + args + " 2>&1";
+  Ran r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[512];
+  while (fgets(buf, sizeof buf, p)) r.out += buf;
+  const int st = pclose(p);
+  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
 }  // namespace
 
 TEST(DemCase, ShippedCasesParse) {
@@ -143,16 +160,9 @@ TEST(DemCase, CommandRefusesAndLeavesNoOutput) {
       {"--set dem.interaction.restitution=1.5", "dem.interaction.restitution"},
       {"--set 'dem.effects=[\"gravity\",\"warp\"]'", "dem.effects"}};
   for (const auto& [args, key] : cases) {
-    const std::string cmd = "cd '" + dir.string() + "' && CI=true '" MILLSIM_EXE "' dem '" + kSrc +
-                            "/cases/quick/drum.toml' --out run.h5 " + args + " 2>&1";
-    FILE* p = popen(cmd.c_str(), "r");
-    ASSERT_NE(p, nullptr);
-    std::string out;
-    char buf[512];
-    while (fgets(buf, sizeof buf, p)) out += buf;
-    const int st = pclose(p);
-    EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 1) << out;
-    EXPECT_NE(out.find("key '" + key + "'"), std::string::npos) << out;
+    const Ran r = run_millsim(dir, "dem '" + kSrc + "/cases/quick/drum.toml' --out run.h5 " + args);
+    EXPECT_EQ(r.status, 1) << r.out;
+    EXPECT_NE(r.out.find("key '" + key + "'"), std::string::npos) << r.out;
     EXPECT_TRUE(fs::is_empty(dir)) << args;
   }
   fs::remove_all(dir);
@@ -164,18 +174,12 @@ TEST(DemCase, FrictionMeasureNeedsTheFrictionLog) {
   const fs::path dir = fs::temp_directory_path() / ("millsim_k_bad_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
-  const std::string cmd = "cd '" + dir.string() + "' && CI=true '" MILLSIM_EXE "' k '" + kSrc +
-                          "/cases/kotake/30-3.toml' --out run.h5 --set 'coupling.energy=\"dissipated_friction\"' 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
-  std::string out;
-  char buf[512];
-  while (fgets(buf, sizeof buf, p)) out += buf;
-  const int st = pclose(p);
-  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 1) << out;
-  EXPECT_NE(out.find("30-3.toml"), std::string::npos) << out;
-  EXPECT_NE(out.find("key 'coupling.energy'"), std::string::npos) << out;
-  EXPECT_NE(out.find("friction_log"), std::string::npos) << out;
+  const Ran r = run_millsim(dir, "k '" + kSrc + "/cases/kotake/30-3.toml' --out run.h5 "
+                                 "--set 'coupling.energy=\"dissipated_friction\"'");
+  EXPECT_EQ(r.status, 1) << r.out;
+  EXPECT_NE(r.out.find("30-3.toml"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("key 'coupling.energy'"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("friction_log"), std::string::npos) << r.out;
   EXPECT_TRUE(fs::is_empty(dir));
   fs::remove_all(dir);
 }

@@ -61,6 +61,13 @@ Impact head_on(const char* law, double e, double v, bool wall, double vchar = 1.
   return out;
 }
 
+// The linear stiffness that gives Hertz's peak overlap at impact speed V (law_linear.hpp),
+// from the closed form, for the pair of an impact.
+double linear_k(const Impact& h, double V) {
+  const double sr = std::sqrt(h.rstar);
+  return 16.0 / 15.0 * sr * h.estar * std::pow(15.0 * h.mstar * V * V / (16.0 * sr * h.estar), 0.2);
+}
+
 }  // namespace
 
 TEST(Laws, ListNamesAndIndices) {
@@ -176,8 +183,7 @@ TEST(Laws, LinearSpringDashpotClosedForms) {
         EXPECT_NEAR(h.e_meas, e, 0.005 * e);
         const double ed = (1 - e * e) * 0.5 * h.mstar * v * v;
         EXPECT_NEAR(h.ed, ed, 0.005 * ed);
-        const double sr = std::sqrt(h.rstar);
-        const double kn = 16.0 / 15.0 * sr * h.estar * std::pow(15.0 * h.mstar / (16.0 * sr * h.estar), 0.2);
+        const double kn = linear_k(h, 1.0);
         const double le = std::log(e);
         const double zeta = -le / std::sqrt(le * le + std::numbers::pi * std::numbers::pi);
         const double tc = std::numbers::pi / (std::sqrt(kn / h.mstar) * std::sqrt(1 - zeta * zeta));
@@ -204,8 +210,7 @@ TEST(Laws, WaltonBraunClosedForms) {
         EXPECT_NEAR(h.e_meas, e, 0.005 * e);
         const double ed = (1 - e * e) * 0.5 * h.mstar * v * v;
         EXPECT_NEAR(h.ed, ed, 0.005 * ed);
-        const double sr = std::sqrt(h.rstar);
-        const double k1 = 16.0 / 15.0 * sr * h.estar * std::pow(15.0 * h.mstar / (16.0 * sr * h.estar), 0.2);
+        const double k1 = linear_k(h, 1.0);
         const double w1 = std::sqrt(k1 / h.mstar);
         EXPECT_NEAR(h.d_peak, v / w1, 0.005 * v / w1);
         // The force lasts (1 + e) pi / (2 omega_1); the bodies then leave the plastic overlap

@@ -171,16 +171,8 @@ TEST(QuickDrum, LiftersContainmentAndLedger) {
 TEST(Shell, CurvatureSetsTheRestingOverlap) {
   for (bool curved : {false, true}) {
     SCOPED_TRACE(curved ? "curved" : "flat");
-    const double r = 0.02, Rs = 0.05, rho = 4000, G = 1e7, nu = 0.3;
-    Scene s;
-    s.materials.push_back({"alumina", G, nu, rho});
-    s.set_interaction(0, 0, {0.3, 0.5, 0.0});
-    Species sp;
-    sp.name = "ball";
-    sp.material = 0;
-    sp.role = Role::Media;
-    sp.radius = r;
-    s.species.push_back(sp);
+    const double r = 0.02, Rs = 0.05, rho = 4000;
+    Scene s = one_material_scene(1e7, 0.3, rho, r, 0.3, 0.5);  // a ball of one material, e 0.3, mu_s 0.5
     s.mill.enabled = true;
     s.mill.radius = Rs;
     s.mill.length = 0.1;
