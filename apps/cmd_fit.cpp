@@ -138,7 +138,12 @@ int cmd_fit(int argc, char** argv) {
   if (residual == "relative") opt.residual = coupling::Residual::Relative;
   else if (residual == "absolute") opt.residual = coupling::Residual::Absolute;
   else throw std::runtime_error("--residual must be relative or absolute, not '" + residual + "'");
-  const auto measure = app::measure_of(energy);  // throws, naming the allowed measures
+  dem::EnergyMeasure measure;
+  try {
+    measure = app::measure_of(energy);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(std::string("--energy: ") + e.what());  // the option, and the allowed measures
+  }
   opt.f_lo = fb[0]; opt.f_hi = fb[1]; opt.t_lo = tb[0]; opt.t_hi = tb[1];
   opt.start = {start[0], start[1]};
   opt.grid_points = grid;
